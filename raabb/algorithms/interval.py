@@ -1,0 +1,129 @@
+"""The interval slabs test of Chatzianastasiou & Constantinides (FPL 2018), and variants.
+
+One definition, :func:`interval_axis`, parametrised by ``variant``:
+
+``authors``
+    What the authors' MPFR C model computes (their repository, and the paper's text):
+    in the negative direction with the origin beyond the box maximum,
+    ``txmin = RTN(sub2 * idUP)``.
+``printed``
+    The paper's printed pseudocode, which uses ``sub1 * idUP`` in that branch. Over the
+    reals already this overestimates t_min (proofs/ N3 fails): a false miss at every width.
+``robust``
+    ``authors`` with the two smallest changes that make it provable whatever the
+    hardware semantics (NaN policy of min/max, 0*inf, flush-to-zero mode):
+
+    1. *Non-strict origin split* (``x1LOW >= x0UP``, ``x0LOW >= x2UP``). With the strict
+       split, an origin exactly on the slab (x1LOW = x0UP, so sub1 = 0) and a reciprocal
+       whose RTP bound overflowed (idUP = +inf) give ``0 * inf = NaN`` as t_near; it is
+       harmless only if the min/max units ignore NaN. With ``>=`` that case multiplies by
+       the finite idLOW instead (proofs/ L6): no NaN on an axis the ray can hit.
+       Removes the counterexamples in ``tests/cases.py`` named ``nan-propagate-*``.
+    2. *Directed flush*: a zero result of a directed operation (a converter, a
+       subtraction or a multiplication) whose sign says it may have been flushed from a
+       tiny value on the unsafe side is replaced by the least normal of that sign
+       (RTP: +0 -> +2^emin; RTN: -0 -> -2^emin). Under flush-to-zero this restores
+       RTP(x) >= x and RTN(x) <= x (proofs/ F1); with IEEE subnormals it only widens exact
+       zeros by one least-normal. Removes ``ftz-*`` counterexamples (a tiny reciprocal
+       flushed to +0 takes the wrong branch, and t_max = 0 fails the strict t_max > 0).
+``ge`` / ``nudge``
+    Each change of ``robust`` alone, so the estimator can price them separately.
+"""
+
+from __future__ import annotations
+
+from raabb.arith import Arith, AxisInput, Round, Slab
+
+D, U = Round.DOWN, Round.UP
+VARIANTS = ("authors", "printed", "robust", "ge", "nudge")
+
+
+def _directed_flush(ar: Arith, v, rnd: Round):
+    """Change 2 of ``robust``: a zero that may stand for a tiny value on the unsafe side
+    becomes the least normal of that side.
+
+    RTP must not return less than the exact value. A +0 from RTP is an exact zero or a
+    flushed tiny positive, so it becomes +2^emin (>= either). A -0 from RTP comes from a
+    negative value and is already >= it. Mirror image for RTN and -0. Exact zeros are
+    widened too (IEEE §6.3 gives -0 for an exact-zero difference under RTN): sound, at the
+    cost of a few false hits that the estimator measures.
+    """
+    least = ar.const(float(ar.fmt.min_normal))
+    if rnd is U:
+        unsafe_zero = ar.and_(ar.is_zero(v), ar.not_(ar.sign_bit(v)))
+        return ar.select(unsafe_zero, least, v)
+    unsafe_zero = ar.and_(ar.is_zero(v), ar.sign_bit(v))
+    return ar.select(unsafe_zero, ar.neg(least), v)
+
+
+def interval_axis(ar: Arith, a: AxisInput, *, variant: str = "authors") -> Slab:
+    """One axis of the interval test. Lemma names refer to proofs/no_false_miss.md."""
+    if variant not in VARIANTS:
+        raise ValueError(f"variant must be one of {VARIANTS}; got {variant!r}")
+    non_strict = variant in ("robust", "ge")
+    nudge = variant in ("robust", "nudge")
+
+    def cvt(x, rnd):
+        v = ar.convert(x, rnd=rnd)
+        return _directed_flush(ar, v, rnd) if nudge else v
+
+    def sub(x, y, rnd):
+        v = ar.sub(x, y, rnd=rnd)
+        return _directed_flush(ar, v, rnd) if nudge else v
+
+    def mul(x, y, rnd):
+        v = ar.mul(x, y, rnd=rnd)
+        return _directed_flush(ar, v, rnd) if nudge else v
+
+    # Phase 1: every input becomes an interval [RTN, RTP] (L1). The box needs only its
+    # outer bounds: x1LOW <= x1 and x2UP >= x2. A binary64 input beyond Omega gives
+    # RTN = -inf or RTP = +inf (IEEE §7.4); RTN never gives +inf, RTP never -inf.
+    x0_lo, x0_up = cvt(a.origin, D), cvt(a.origin, U)
+    x1_lo, x2_up = cvt(a.lo, D), cvt(a.hi, U)
+    id_lo, id_up = cvt(a.inv_dir, D), cvt(a.inv_dir, U)
+
+    # Phase 2: the two subtractions, directed outward (L2, F1): sub1 <= x1 - x0 and
+    # sub2 >= x2 - x0. They cannot be NaN: RTN never gives +inf and RTP never -inf, so
+    # inf - inf of one sign cannot occur (L2). An exact zero is -0 under RTN (IEEE §6.3).
+    sub1 = sub(x1_lo, x0_up, D)
+    sub2 = sub(x2_up, x0_lo, U)
+
+    # Phase 4 decisions. idUP > 0 <=> id > 0 for a non-zero binary64 id (L3: RTP keeps
+    # the sign of a positive value; a tiny negative id gives idUP = -0, and -0 > 0 is
+    # false, so the negative branch is taken -- correctly).
+    pos = ar.gt(id_up, ar.const(0.0))
+    if non_strict:
+        beyond_min = ar.ge(x1_lo, x0_up)   # robust change 1 (L6)
+        beyond_max = ar.ge(x0_lo, x2_up)
+    else:
+        beyond_min = ar.gt(x1_lo, x0_up)   # origin surely below the slab
+        beyond_max = ar.gt(x0_lo, x2_up)   # origin surely above the slab
+
+    # Phase 3: the multiplications (N1..N6). All candidates are computed, as in the RTL's
+    # 18 multipliers; the muxes below pick.
+    # positive direction
+    t_far_pos = mul(sub2, id_up, U)          # N5: sub2 > 0 under hyp, so times the upper id
+    t_near_below = mul(sub1, id_lo, D)       # N1: sub1 >= 0 when the origin is below
+    # N2: sub1 <= 0 otherwise, so the upper id gives the lower product. Here a strict
+    # split lets sub1 = 0 meet idUP = +inf: 0 * inf = NaN (or 0, per sem.zero_times_inf);
+    # the fold decides what a NaN t_near does (sem.nan_minmax).
+    t_near_inside_pos = mul(sub1, id_up, D)
+    # negative direction (id < 0, so the larger difference gives the smaller t)
+    t_far_neg = mul(sub1, id_lo, U)          # N6: sub1 < 0 and idLOW < 0 under hyp
+    if variant == "printed":
+        t_near_above = mul(sub1, id_up, D)   # the printed pseudocode (N3 fails)
+    else:
+        t_near_above = mul(sub2, id_up, D)   # N3: sub2 <= 0 when the origin is above
+    t_near_inside_neg = mul(sub2, id_lo, D)  # N4: sub2 >= 0, idLOW may be -inf: NaN as N2
+
+    t_near = ar.select(pos, ar.select(beyond_min, t_near_below, t_near_inside_pos),
+                       ar.select(beyond_max, t_near_above, t_near_inside_neg))
+    t_far = ar.select(pos, t_far_pos, t_far_neg)
+
+    # Parallel axis (L8): miss if the origin is surely outside the slab; otherwise the
+    # axis constrains nothing (the RTL skips it in the fold): t-values -inf / +inf.
+    outside = ar.or_(ar.lt(x0_up, x1_lo), ar.gt(x0_lo, x2_up))
+    par = a.parallel
+    return Slab(t_near=ar.select(par, ar.const(float("-inf")), t_near),
+                t_far=ar.select(par, ar.const(float("inf")), t_far),
+                miss=ar.and_(par, outside))

@@ -1,0 +1,221 @@
+"""The exact scalar model: gmpy2 (MPFR) contexts with the format's precision and range.
+
+Each rounded operation is one MPFR call in a context with precision p = M + 1 and the
+format's exponent range. With IEEE subnormals the context has ``subnormalize=True``, so
+MPFR rounds once, correctly, into the subnormal grid (it uses the ternary value of the
+operation; no double rounding). With flush-to-zero the context's emin is unbounded below,
+so the result is rounded with an unbounded exponent at precision p, and then flushed as
+``Semantics.ftz_convert`` / ``ftz_ops`` say -- flushing after rounding, as an operator
+without subnormals that detects exponent underflow on its rounded result.
+
+Hazard handled here: an ``mpfr`` *created* inside a subnormalizing context is already
+rounded to it, so a later rounding would be a double rounding (wrong near ties). Inputs
+are therefore made exact first, in :data:`EXACT` (precision 53, unbounded exponent, no
+subnormalization), and every format rounding is a single context method call on exact
+operands.
+
+Values are :class:`MVal` wrappers (no truth value, no operators); ``trace=True`` records
+every operation, which counterexample reports print as the low-precision intermediates.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+try:
+    import gmpy2
+except ImportError as e:  # pragma: no cover - gmpy2 is a core dependency
+    from raabb.errors import BackendUnavailable
+    raise BackendUnavailable("the gmpy2 backend needs gmpy2: pip install gmpy2") from e
+
+from raabb.arith import Arith, Round, StrictValue
+from raabb.errors import InvalidParameter
+from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
+
+_RND = {Round.NEAREST: gmpy2.RoundToNearest, Round.UP: gmpy2.RoundUp, Round.DOWN: gmpy2.RoundDown}
+
+#: exact context for inputs: binary64 values convert exactly into it
+EXACT = gmpy2.context(precision=53, emin=gmpy2.get_emin_min(), emax=gmpy2.get_emax_max(),
+                      subnormalize=False)
+#: emin for flush-to-zero contexts: far below any product of two binary64 values
+_FTZ_EMIN = -(1 << 20)
+
+
+class MVal(StrictValue):
+    """A format value (or ±inf/NaN) held as an exact mpfr."""
+
+    __slots__ = ("v",)
+
+    def __init__(self, v: Any) -> None:
+        self.v = v
+
+    def __repr__(self) -> str:
+        return f"MVal({_fmt(self.v)})"
+
+
+class MBool(StrictValue):
+    __slots__ = ("b",)
+
+    def __init__(self, b: bool) -> None:
+        self.b = bool(b)
+
+    def __repr__(self) -> str:
+        return f"MBool({self.b})"
+
+
+class MIn(StrictValue):
+    """A raw binary64 input; only ``convert`` accepts it."""
+
+    __slots__ = ("x",)
+
+    def __init__(self, x: float) -> None:
+        self.x = float(x)
+
+    def __repr__(self) -> str:
+        return f"MIn({self.x!r})"
+
+
+def _fmt(v: Any) -> str:
+    if gmpy2.is_nan(v):
+        return "nan"
+    if gmpy2.is_infinite(v):
+        return "inf" if v > 0 else "-inf"
+    f = float(v)
+    return f"{f!r} ({f.hex()})"
+
+
+def exact(x: float) -> Any:
+    """The binary64 value x as an exact mpfr (made in :data:`EXACT`, never a format context)."""
+    return EXACT.plus(gmpy2.mpfr(float(x), 53))
+
+
+class MpfrArith(Arith):
+    """The gmpy2 backend: one scalar (ray, box) test at a time, exact for every format."""
+
+    EXACT = True
+    VECTORISED = False
+    SYMBOLIC = False
+    NAME = "mpfr"
+
+    def __init__(self, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
+                 inputs: Format = FLOAT64, *, trace: bool = False) -> None:
+        super().__init__(fmt, sem, inputs)
+        p = fmt.precision
+        emax = fmt.bias + 1  # MPFR's exponent convention: x = m * 2^e with m in [1/2, 1)
+        if fmt.ftz:
+            emin, subnormalize = _FTZ_EMIN, False
+        else:
+            emin, subnormalize = 2 - fmt.bias - fmt.frac_bits, True  # least subnormal 2^(emin-1)
+        self._ctx = {r: gmpy2.context(precision=p, emin=emin, emax=emax,
+                                      subnormalize=subnormalize, round=m)
+                     for r, m in _RND.items()}
+        self._min_normal = exact(float(fmt.min_normal))
+        self.trace: list[tuple[str, str]] | None = [] if trace else None
+
+    # --- helpers ----------------------------------------------------------------------
+    def _flush(self, r: Any, rnd: Round, mode: str) -> Any:
+        """Flush-to-zero of a result rounded with an unbounded exponent (edge cases here)."""
+        if not self.fmt.ftz or gmpy2.is_nan(r) or gmpy2.is_infinite(r) or r == 0:
+            return r
+        if abs(r) >= self._min_normal:
+            return r
+        negative = r < 0
+        if mode == "directed" and rnd is Round.UP and not negative:
+            return self._min_normal            # RTP of a tiny positive: the least normal
+        if mode == "directed" and rnd is Round.DOWN and negative:
+            return -self._min_normal           # RTN of a tiny negative: minus the least normal
+        return -gmpy2.mpfr(0) if negative else gmpy2.mpfr(0)  # a zero of the result's sign
+
+    def _log(self, op: str, args: tuple, out: Any) -> Any:
+        if self.trace is not None:
+            self.trace.append((op, ", ".join(_fmt(a.v) if isinstance(a, MVal) else repr(a)
+                                             for a in args) + " -> " + _fmt(out)))
+        return out
+
+    # --- inputs -------------------------------------------------------------------------
+    def input(self, x: float) -> MIn:
+        return MIn(x)
+
+    def flag(self, p: bool) -> MBool:
+        return MBool(bool(p))
+
+    # --- the basis ----------------------------------------------------------------------
+    def convert(self, x: MIn, *, rnd: Round) -> MVal:
+        if not isinstance(x, MIn):
+            raise TypeError("convert() takes a raw input (ar.input(x)), not a format value")
+        v = exact(x.x)
+        r = self._flush(self._ctx[rnd].plus(v), rnd, self.sem.ftz_convert)
+        return MVal(self._log(f"convert[{rnd.value}]", (x.x,), r))
+
+    def sub(self, a: MVal, b: MVal, *, rnd: Round) -> MVal:
+        # IEEE 754: inf - inf of one sign is NaN; x - x is +0, or -0 under RTN (§6.3);
+        # MPFR follows both rules.
+        r = self._flush(self._ctx[rnd].sub(a.v, b.v), rnd, self.sem.ftz_ops)
+        return MVal(self._log(f"sub[{rnd.value}]", (a, b), r))
+
+    def mul(self, a: MVal, b: MVal, *, rnd: Round) -> MVal:
+        x, y = a.v, b.v
+        if self.sem.zero_times_inf == "zero" and (
+                (gmpy2.is_zero(x) and gmpy2.is_infinite(y))
+                or (gmpy2.is_infinite(x) and gmpy2.is_zero(y))):
+            # the multiplier defines 0 * inf := 0, sign = xor of the operand signs
+            neg = gmpy2.is_signed(x) != gmpy2.is_signed(y)
+            r = -gmpy2.mpfr(0) if neg else gmpy2.mpfr(0)
+        else:
+            r = self._flush(self._ctx[rnd].mul(x, y), rnd, self.sem.ftz_ops)  # 0*inf: NaN
+        return MVal(self._log(f"mul[{rnd.value}]", (a, b), r))
+
+    def neg(self, a: MVal) -> MVal:
+        return MVal(-a.v)
+
+    def lt(self, a: MVal, b: MVal) -> MBool:
+        return MBool(not gmpy2.is_nan(a.v) and not gmpy2.is_nan(b.v) and a.v < b.v)
+
+    def le(self, a: MVal, b: MVal) -> MBool:
+        return MBool(not gmpy2.is_nan(a.v) and not gmpy2.is_nan(b.v) and a.v <= b.v)
+
+    def select(self, c: MBool, a: Any, b: Any) -> Any:
+        if not isinstance(c, MBool):
+            raise TypeError("select's condition must be a boolean of this backend")
+        return a if c.b else b
+
+    def is_nan(self, a: MVal) -> MBool:
+        return MBool(gmpy2.is_nan(a.v))
+
+    def is_inf(self, a: MVal) -> MBool:
+        return MBool(gmpy2.is_infinite(a.v))
+
+    def is_zero(self, a: MVal) -> MBool:
+        return MBool(gmpy2.is_zero(a.v))
+
+    def sign_bit(self, a: MVal) -> MBool:
+        return MBool(gmpy2.is_signed(a.v))
+
+    def and_(self, p: MBool, q: MBool) -> MBool:
+        return MBool(p.b and q.b)
+
+    def or_(self, p: MBool, q: MBool) -> MBool:
+        return MBool(p.b or q.b)
+
+    def not_(self, p: MBool) -> MBool:
+        return MBool(not p.b)
+
+    def const(self, value: float) -> MVal:
+        value = float(value)
+        if math.isnan(value):
+            return MVal(gmpy2.nan())
+        v = exact(value)
+        if math.isfinite(value) and value != 0:
+            for r in (Round.UP, Round.DOWN):
+                if self._flush(self._ctx[r].plus(v), r, "zero") != v:
+                    raise InvalidParameter("constant", f"a value of {self.fmt.name}", value)
+        return MVal(v)
+
+    def const_bool(self, value: bool) -> MBool:
+        return MBool(value)
+
+
+def to_float(v: MVal) -> float:
+    """A format value as a Python float (exact: every format value is a binary64)."""
+    return float(v.v)

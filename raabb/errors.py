@@ -1,0 +1,87 @@
+"""The one error hierarchy of raabb.
+
+Every error raabb raises on purpose derives from :class:`RaabbError` and from the
+builtin it behaves like, so callers may catch either. Messages name the parameter,
+the allowed range and the value given. The fronts (click, gRPC) map these classes to
+exit codes and status codes in one place each.
+"""
+
+from __future__ import annotations
+
+
+class RaabbError(Exception):
+    """Base class of every error raabb raises on purpose."""
+
+
+class InvalidParameter(RaabbError, ValueError):
+    """A parameter is outside its allowed range.
+
+    Attributes:
+        parameter: the parameter's name as the user spelled it (``--mant``, ``exp_bits``).
+        allowed: the allowed range or set, in words.
+        value: the value given.
+    """
+
+    def __init__(self, parameter: str, allowed: str, value: object, hint: str = "") -> None:
+        self.parameter = parameter
+        self.allowed = allowed
+        self.value = value
+        msg = f"{parameter} must be {allowed}; got {value!r}"
+        if hint:
+            msg += f" ({hint})"
+        super().__init__(msg)
+
+
+class InvalidFormat(InvalidParameter):
+    """A floating-point format parameter is out of range."""
+
+
+class InvalidVectors(RaabbError, ValueError):
+    """A vector file or array is malformed; names the row and the field when known."""
+
+    def __init__(self, message: str, *, row: int | None = None, field: str | None = None,
+                 source: str | None = None) -> None:
+        self.row = row
+        self.field = field
+        self.source = source
+        where = []
+        if source:
+            where.append(str(source))
+        if row is not None:
+            where.append(f"row {row}")
+        if field:
+            where.append(f"field {field}")
+        super().__init__((": ".join([", ".join(where), message])) if where else message)
+
+
+class PluginError(RaabbError, ValueError):
+    """A user algorithm (``file.py:function``) cannot be loaded or is not valid."""
+
+
+class BackendUnavailable(RaabbError, ImportError):
+    """A backend's library is missing; says what to install."""
+
+
+class AlgorithmStyleError(RaabbError, TypeError):
+    """An algorithm used a backend value as a Python bool or number (an ``if`` on a value)."""
+
+
+class Cancelled(RaabbError):
+    """Long work was stopped by its caller (``should_stop`` returned true)."""
+
+
+class SolverError(RaabbError, RuntimeError):
+    """A solver misbehaved: models that fail replay, or two solvers that disagree.
+
+    Never a verdict. Carries the paths of the saved queries when there are any.
+    """
+
+    def __init__(self, message: str, saved: list[str] | None = None) -> None:
+        self.saved = list(saved or [])
+        if self.saved:
+            message += " (queries saved: " + ", ".join(self.saved) + ")"
+        super().__init__(message)
+
+
+class ReplayMismatch(SolverError):
+    """A counterexample did not replay through the gmpy2 model and the exact reference."""

@@ -1,0 +1,263 @@
+"""Binary floating-point formats and the hardware semantics a verdict depends on.
+
+A :class:`Format` is ``(exp_bits, frac_bits, subnormals)``: ``exp_bits`` = E (FloPoCo's wE),
+``frac_bits`` = M (FloPoCo's wF, the stored fraction bits; the significand precision is
+p = M + 1), and ``subnormals`` either ``"ieee"`` (IEEE-754 gradual underflow) or ``"ftz"``
+(flush-to-zero: the format has no subnormals; tiny results are flushed as
+:class:`Semantics` says). Both have signed zeros, infinities and NaN.
+
+>>> f = Format(5, 10)
+>>> f.precision, f.bias, f.emax, f.emin, float(f.max_finite)
+(11, 15, 15, -14, 65504.0)
+>>> Format(8, 7).name
+'E8M7'
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from fractions import Fraction
+from typing import ClassVar, Literal
+
+from raabb.errors import InvalidFormat, InvalidParameter
+
+E_RANGE = (2, 11)
+M_RANGE = (1, 52)
+SUBNORMALS = ("ieee", "ftz")
+
+
+@dataclasses.dataclass(frozen=True, order=True)
+class Format:
+    """A binary floating-point format: E exponent bits, M fraction bits, subnormal mode.
+
+    Raises:
+        InvalidFormat: naming the parameter, its range and the value, if out of range.
+    """
+
+    exp_bits: int
+    frac_bits: int
+    subnormals: str = "ieee"
+
+    def __post_init__(self) -> None:
+        for name, value, (lo, hi) in (("exp_bits", self.exp_bits, E_RANGE),
+                                      ("frac_bits", self.frac_bits, M_RANGE)):
+            if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+                raise InvalidFormat(name, f"an integer in {lo}..{hi}", value)
+        if self.subnormals not in SUBNORMALS:
+            raise InvalidFormat("subnormals", "one of " + ", ".join(SUBNORMALS), self.subnormals)
+
+    # --- derived constants (IEEE 754-2019 §3.3, b = 2 radix) -------------------------
+    @property
+    def precision(self) -> int:
+        """Significand precision p = M + 1 (hidden bit included)."""
+        return self.frac_bits + 1
+
+    @property
+    def bias(self) -> int:
+        return 2 ** (self.exp_bits - 1) - 1
+
+    @property
+    def emax(self) -> int:
+        """Largest unbiased exponent of a finite value."""
+        return self.bias
+
+    @property
+    def emin(self) -> int:
+        """Smallest unbiased exponent of a normal value."""
+        return 1 - self.bias
+
+    @property
+    def ftz(self) -> bool:
+        return self.subnormals == "ftz"
+
+    @property
+    def max_finite(self) -> Fraction:
+        """Omega = (2 - 2^-M) * 2^emax, the largest finite value."""
+        return (2 - Fraction(1, 2 ** self.frac_bits)) * Fraction(2) ** self.emax
+
+    @property
+    def min_normal(self) -> Fraction:
+        return Fraction(2) ** self.emin
+
+    @property
+    def min_subnormal(self) -> Fraction:
+        """The least positive subnormal 2^(emin-M) (exists only with IEEE subnormals)."""
+        return Fraction(2) ** (self.emin - self.frac_bits)
+
+    @property
+    def min_positive(self) -> Fraction:
+        """The least positive value of the format: a subnormal, or the least normal under FTZ."""
+        return self.min_normal if self.ftz else self.min_subnormal
+
+    @property
+    def rne_overflow_threshold(self) -> Fraction:
+        """Exact values of at least this magnitude round to infinity under round-to-nearest."""
+        return (2 - Fraction(1, 2 ** (self.frac_bits + 1))) * Fraction(2) ** self.emax
+
+    @property
+    def name(self) -> str:
+        s = f"E{self.exp_bits}M{self.frac_bits}"
+        return s + "-ftz" if self.ftz else s
+
+    def __str__(self) -> str:
+        return self.name
+
+    def describe(self) -> str:
+        sub = "IEEE subnormals" if not self.ftz else "flush-to-zero (no subnormals)"
+        return (f"E={self.exp_bits} exponent bits, M={self.frac_bits} fraction bits "
+                f"(p={self.precision}), {sub}")
+
+    def contains(self, other: "Format") -> bool:
+        """True if every finite value of ``other`` is a value of ``self``.
+
+        >>> FLOAT64.contains(FLOAT16), FLOAT16.contains(FLOAT32)
+        (True, False)
+        """
+        return (other.frac_bits <= self.frac_bits and other.emax <= self.emax
+                and other.min_positive >= self.min_positive)
+
+    def as_dict(self) -> dict:
+        return {"exp_bits": self.exp_bits, "frac_bits": self.frac_bits,
+                "subnormals": self.subnormals}
+
+
+FLOAT64 = Format(11, 52)
+FLOAT32 = Format(8, 23)
+FLOAT16 = Format(5, 10)
+BFLOAT16 = Format(8, 7)
+
+NAMED_FORMATS = {"float64": FLOAT64, "binary64": FLOAT64, "float32": FLOAT32,
+                 "binary32": FLOAT32, "float16": FLOAT16, "binary16": FLOAT16,
+                 "bfloat16": BFLOAT16}
+
+
+def parse_input_format(text: str, parameter: str = "--inputs") -> Format:
+    """Parse an input-format spec: a name (``float64``, ``float32``, ...) or ``E,M``.
+
+    >>> parse_input_format("5,10") == FLOAT16
+    True
+    """
+    t = str(text).strip().lower()
+    if t in NAMED_FORMATS:
+        return NAMED_FORMATS[t]
+    m = re.fullmatch(r"(\d+)\s*[,:]\s*(\d+)", t)
+    if not m:
+        raise InvalidParameter(parameter, "float64, float32, float16, bfloat16 or E,M "
+                               f"with E in {E_RANGE[0]}..{E_RANGE[1]} and M in "
+                               f"{M_RANGE[0]}..{M_RANGE[1]}", text)
+    try:
+        return Format(int(m.group(1)), int(m.group(2)))
+    except InvalidFormat as e:
+        raise InvalidParameter(parameter, f"E,M with {e.parameter} {e.allowed}", text) from e
+
+
+def parse_int_list(text: str | int | list, parameter: str, lo: int, hi: int) -> list[int]:
+    """Parse ``"1..23"``, ``"5,8,11"``, ``"1..4,10"`` into a sorted list of unique ints in lo..hi.
+
+    >>> parse_int_list("1..3,10", "--mant", 1, 52)
+    [1, 2, 3, 10]
+    """
+    if isinstance(text, int) and not isinstance(text, bool):
+        items = [text]
+    elif isinstance(text, (list, tuple)):
+        items = []
+        for t in text:
+            items += parse_int_list(t, parameter, lo, hi)
+    else:
+        items = []
+        s = str(text).strip()
+        if not s:
+            raise InvalidParameter(parameter, f"integers in {lo}..{hi} like 3, 1..23 or 5,8,11", text)
+        for part in s.split(","):
+            part = part.strip()
+            m = re.fullmatch(r"(-?\d+)\s*(?:\.\.|-)\s*(-?\d+)", part)
+            try:
+                if m:
+                    a, b = int(m.group(1)), int(m.group(2))
+                    if a > b:
+                        raise ValueError
+                    items += list(range(a, b + 1))
+                else:
+                    items.append(int(part))
+            except ValueError:
+                raise InvalidParameter(parameter, f"integers in {lo}..{hi} like 3, 1..23 or 5,8,11",
+                                       text) from None
+    for v in items:
+        if not lo <= v <= hi:
+            raise InvalidParameter(parameter, f"in {lo}..{hi}", v)
+    return sorted(set(items))
+
+
+NanPolicy = Literal["ignore", "propagate", "ternary"]
+ZeroTimesInf = Literal["nan", "zero"]
+FlushMode = Literal["zero", "directed"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Semantics:
+    """The hardware semantics a verdict depends on, beyond the format.
+
+    Attributes:
+        nan_minmax: what the min/max units do with NaN.
+            ``ignore``: IEEE 754-2019 minimumNumber/maximumNumber: a NaN operand is ignored
+            (the authors' compare-and-swap fold ``if t > tmin: tmin = t`` behaves the same,
+            since its accumulator never holds NaN);
+            ``propagate``: IEEE 754-2019 minimum/maximum: NaN if either operand is NaN;
+            ``ternary``: a comparator and a mux, ``max(a, b) = a > b ? a : b``: the
+            second operand wins when the comparison is unordered.
+        zero_times_inf: the multiplier's result for 0 * inf: ``nan`` (IEEE 754 §7.2,
+            invalid) or ``zero`` (a signed zero, sign = xor of the operand signs; a
+            multiplier that treats the infinite operand as huge and finite).
+        ftz_convert: with ``subnormals="ftz"``, what the input converters do with a result
+            below the least normal: ``zero`` (a zero of the result's sign, as FloPoCo) or
+            ``directed`` (round in the rounding direction onto the subnormal-free set:
+            RTP of a tiny positive gives the least normal).
+        ftz_ops: the same choice for the subtractors and multipliers.
+    """
+
+    nan_minmax: str = "ignore"
+    zero_times_inf: str = "nan"
+    ftz_convert: str = "zero"
+    ftz_ops: str = "zero"
+
+    CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {
+        "nan_minmax": ("ignore", "propagate", "ternary"),
+        "zero_times_inf": ("nan", "zero"),
+        "ftz_convert": ("zero", "directed"),
+        "ftz_ops": ("zero", "directed"),
+    }
+
+    def __post_init__(self) -> None:
+        for name, allowed in self.CHOICES.items():
+            v = getattr(self, name)
+            if v not in allowed:
+                raise InvalidParameter(name.replace("_", "-"), "one of " + ", ".join(allowed), v)
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    def describe(self, fmt: Format | None = None) -> list[str]:
+        """Human-readable lines, one per semantic choice (FTZ lines only when they apply)."""
+        nan = {"ignore": "NaN operand ignored (IEEE maximumNumber; the authors' compare-and-swap)",
+               "propagate": "NaN propagates (IEEE maximum)",
+               "ternary": "a > b ? a : b (second operand wins when unordered)"}[self.nan_minmax]
+        zi = {"nan": "NaN (IEEE invalid operation)",
+              "zero": "signed zero (multiplier defines 0*inf := 0)"}[self.zero_times_inf]
+        lines = [f"min/max units: {nan}", f"0 * inf: {zi}"]
+        if fmt is None or fmt.ftz:
+            fl = {"zero": "to a zero of the same sign", "directed": "in the rounding direction"}
+            lines.append(f"flush of tiny converter results: {fl[self.ftz_convert]}")
+            lines.append(f"flush of tiny sub/mul results: {fl[self.ftz_ops]}")
+        return lines
+
+    def relevant(self, fmt: Format) -> dict:
+        """The choices that can matter for ``fmt`` (FTZ flush modes only for FTZ formats)."""
+        d = self.as_dict()
+        if not fmt.ftz:
+            d.pop("ftz_convert")
+            d.pop("ftz_ops")
+        return d
+
+
+DEFAULT_SEMANTICS = Semantics()
