@@ -1,0 +1,35 @@
+"""Run an algorithm on vectors: vectorised (numpy) or one vector at a time (gmpy2)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from raabb.arith import Algorithm, ray_box
+from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
+from raabb.vectors import Vectors
+
+
+def decide(alg: Algorithm, fmt: Format, vectors: Vectors, sem: Semantics = DEFAULT_SEMANTICS,
+           *, inputs: Format = FLOAT64) -> np.ndarray:
+    """The algorithm's HIT decision for every vector, by the numpy estimator (bool (n,))."""
+    from raabb.backends.numpy import NumpyArith
+
+    ar = NumpyArith(fmt, sem, inputs)
+    ray, box = ray_box(ar, tuple(vectors.origin.T), tuple(vectors.inv_dir.T),
+                       tuple(vectors.box_min.T), tuple(vectors.box_max.T),
+                       tuple(vectors.parallel.T))
+    out = alg.intersects(ar, ray, box)
+    return np.broadcast_to(ar.to_numpy(out), (len(vectors),)).copy()
+
+
+def decide_scalar(alg: Algorithm, fmt: Format, vectors: Vectors, i: int,
+                  sem: Semantics = DEFAULT_SEMANTICS, *, inputs: Format = FLOAT64,
+                  trace: bool = False) -> tuple[bool, list[tuple[str, str]]]:
+    """Vector i through the gmpy2 model: (hit, trace of every operation if asked)."""
+    from raabb.backends.mpfr import MpfrArith
+
+    ar = MpfrArith(fmt, sem, inputs, trace=trace)
+    r = vectors.row(i)
+    ray, box = ray_box(ar, r["origin"], r["inv_dir"], r["box_min"], r["box_max"], r["parallel"])
+    out = alg.intersects(ar, ray, box)
+    return out.b, list(ar.trace or [])
