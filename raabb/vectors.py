@@ -1,17 +1,73 @@
-"""Test vectors: (ray, box) pairs as the RTL takes them, all binary64.
+"""Test vectors: (ray, box) pairs as the RTL takes them, all binary64; files and workloads.
 
 A vector is origin (3), inverse direction (3), box min (3), box max (3) and the three
 parallel flags. :class:`Vectors` holds n of them as (n, 3) arrays.
+
+**Files.** :func:`load` and :func:`save` choose the form by suffix:
+
+``.npz``
+    numpy arrays ``origin``, ``inv_dir``, ``box_min``, ``box_max`` (n, 3) float64 and
+    ``parallel`` (n, 3) bool. Other arrays in the file (a sweep's false-miss file adds
+    ``index`` and ``row``) are ignored by :func:`load`.
+``.txt`` / ``.hex``
+    one vector a line, 15 whitespace-separated fields: origin x y z, inv_dir x y z,
+    box_min x y z, box_max x y z as ``float.hex()`` strings (``0x1.8p-3``,
+    ``-0x0.0p+0``, ``inf``; a decimal ``0.5`` is rejected, since ``float.fromhex`` would
+    read it as hex), then the three parallel flags as ``0``/``1``. ``#`` starts a comment
+    (whole line or trailing); blank lines are skipped. Rows are numbered from 0 in file
+    order, counting vector lines only.
+
+**Validity** (:meth:`Vectors.validate`): no NaN anywhere; origin and box finite;
+box_min <= box_max; on a non-parallel axis inv_dir finite and non-zero (a parallel axis's
+inv_dir is ignored by every algorithm, so 0 or +-inf is allowed there). A bad vector raises
+:class:`~raabb.errors.InvalidVectors` naming the file, the row and the field; nothing is
+dropped.
+
+**Workloads** (:data:`WORKLOADS`) are seeded and reproducible. The stream of a workload and
+seed is a sequence of shards of :data:`SHARD_SIZE` vectors; shard k is generated from
+``numpy.random.SeedSequence([seed, k])`` alone, so any split of the work (``--jobs``,
+chunking) gives the same vectors, and the first n vectors do not depend on how many more
+are drawn.
+
+``uniform``
+    origin and direction components uniform in [-1, 1); inv_dir = 1/d rounded to nearest
+    (binary64). Box min uniform in [-1, 1); extent uniform in (0, 1] *conditioned on the box
+    fitting in [-1, 1]*, i.e. uniform in (0, min(1, 1 - min)] -- the same distribution as
+    redrawing the extent until max <= 1, without the loop; max = min + extent (binary64;
+    never above 1, since rounding is monotone). A direction component that is exactly 0
+    (probability 2^-53) sets the parallel flag (inv_dir = inf there).
+``raabb``
+    the authors' sampling: each value is drawn uniform in (-1, 1) and its 52 fraction bits
+    are replaced by random bits (so every binade below 1 is sampled at full precision);
+    box max = min + extent with the extent drawn the same way and redrawn until
+    max <= 1; inv_dir = 1/d rounded toward +inf, exactly (:func:`recip_up`). (Redrawing
+    is done by rejection from the same distribution restricted to binades that can fit,
+    which is the same conditional distribution and terminates quickly.)
+``hard``
+    adversarial cases from named sub-generators (:data:`HARD_KINDS`), interleaved
+    round-robin inside each shard, so :func:`kinds` tells which generator made any row
+    (a false miss can be traced to its kind).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import pathlib
+import re
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
 
+from raabb.errors import InvalidParameter, InvalidVectors
+
 FIELDS = ("origin", "inv_dir", "box_min", "box_max", "parallel")
+FLOAT_FIELDS = FIELDS[:4]
+AXES = ("x", "y", "z")
+#: vectors per workload shard; each shard has its own seed
+SHARD_SIZE = 65536
+#: the largest seed accepted (SeedSequence takes any non-negative int; keep it to 64 bits)
+SEED_MAX = 2**64 - 1
 
 
 @dataclasses.dataclass
@@ -72,3 +128,558 @@ class Vectors:
             if not np.array_equal(getattr(self, f).view(np.uint64), getattr(other, f).view(np.uint64)):
                 return False
         return bool(np.array_equal(self.parallel, other.parallel))
+
+    def validate(self, source: str | None = None) -> "Vectors":
+        """Check every vector; raise on the first bad one (lowest row). Returns self.
+
+        Raises:
+            InvalidVectors: naming ``source``, the row, the field (``box_min.y``) and the
+                rule broken, and how many rows are bad in all.
+        """
+        checks: list[tuple[np.ndarray, str, Callable[[int, int], str]]] = []
+        for f in FLOAT_FIELDS:
+            a = getattr(self, f)
+            checks.append((np.isnan(a), f, lambda r, k, a=a: f"NaN ({float(a[r, k]).hex()})"))
+        for f in ("origin", "box_min", "box_max"):
+            a = getattr(self, f)
+            checks.append((np.isinf(a), f,
+                           lambda r, k, a=a: f"infinite ({float(a[r, k]).hex()}); only "
+                           "finite coordinates are valid"))
+        lo, hi, inv, par = self.box_min, self.box_max, self.inv_dir, self.parallel
+        checks.append((lo > hi, "box_min",
+                       lambda r, k: f"box_min = {float(lo[r, k]).hex()} > box_max = "
+                       f"{float(hi[r, k]).hex()}"))
+        checks.append((~par & ((inv == 0) | np.isinf(inv)), "inv_dir",
+                       lambda r, k: f"{float(inv[r, k]).hex()} on a non-parallel axis; it must "
+                       "be finite and non-zero (or set the axis's parallel flag)"))
+        first = None
+        bad_rows = np.zeros(len(self), bool)
+        for mask, field, msg in checks:
+            if not mask.any():
+                continue
+            rows = mask.any(axis=1)
+            bad_rows |= rows
+            r = int(np.argmax(rows))
+            if first is None or r < first[0]:
+                first = (r, int(np.argmax(mask[r])), field, msg)
+        if first is not None:
+            r, k, field, msg = first
+            more = int(bad_rows.sum()) - 1
+            tail = f" ({more} more invalid row{'s' if more != 1 else ''})" if more else ""
+            raise InvalidVectors(msg(r, k) + tail, row=r, field=f"{field}.{AXES[k]}",
+                                 source=source)
+        return self
+
+
+# --- files ------------------------------------------------------------------------------
+_HEX = re.compile(r"[+-]?(0x[0-9a-f]+(\.[0-9a-f]*)?(p[+-]?\d+)?|0x\.[0-9a-f]+(p[+-]?\d+)?"
+                  r"|inf|infinity|nan)", re.IGNORECASE)
+_TEXT_FIELDS = [f"{f}.{a}" for f in FLOAT_FIELDS for a in AXES] + [f"parallel.{a}" for a in AXES]
+TEXT_HEADER = ("# raabb vectors: one per line: origin x y z, inv_dir x y z, box_min x y z, "
+               "box_max x y z (float.hex), parallel x y z (0/1)")
+
+
+def _suffix(path: pathlib.Path) -> str:
+    s = path.suffix.lower()
+    if s not in (".npz", ".txt", ".hex"):
+        raise InvalidParameter("vector file", "a name ending in .npz, .txt or .hex", str(path))
+    return s
+
+
+def load(path: str | pathlib.Path) -> Vectors:
+    """Read and validate a vector file (``.npz``, or text ``.txt``/``.hex``).
+
+    Raises:
+        InvalidVectors: a missing, unreadable or malformed file, or an invalid vector,
+            naming the file, row and field.
+        InvalidParameter: an unknown suffix.
+    """
+    path = pathlib.Path(path)
+    kind = _suffix(path)
+    src = str(path)
+    if not path.is_file():
+        raise InvalidVectors("no such file", source=src)
+    vec = _load_npz(path, src) if kind == ".npz" else _load_text(path, src)
+    return vec.validate(src)
+
+
+def _load_npz(path: pathlib.Path, src: str) -> Vectors:
+    try:
+        z = np.load(path, allow_pickle=False)
+    except Exception as e:  # numpy raises several types for a corrupt archive
+        raise InvalidVectors(f"not a readable .npz archive ({type(e).__name__}: {e})",
+                             source=src) from None
+    if not isinstance(z, np.lib.npyio.NpzFile):
+        raise InvalidVectors("not an .npz archive (a bare .npy array?)", source=src)
+    with z:
+        arrays = {}
+        n = None
+        for f in FIELDS:
+            if f not in z.files:
+                raise InvalidVectors(f"array {f!r} is missing (the file has "
+                                     f"{', '.join(z.files) or 'no arrays'})", field=f, source=src)
+            try:
+                a = z[f]
+            except Exception as e:  # a truncated member
+                raise InvalidVectors(f"array cannot be read ({type(e).__name__}: {e})",
+                                     field=f, source=src) from None
+            want = np.dtype(bool) if f == "parallel" else np.dtype(np.float64)
+            if a.dtype != want:
+                raise InvalidVectors(f"dtype is {a.dtype}; it must be {want}", field=f, source=src)
+            if a.ndim != 2 or a.shape[1] != 3:
+                raise InvalidVectors(f"shape is {a.shape}; it must be (n, 3)", field=f, source=src)
+            if n is None:
+                n = a.shape[0]
+            elif a.shape[0] != n:
+                raise InvalidVectors(f"has {a.shape[0]} rows but {FIELDS[0]} has {n}",
+                                     field=f, source=src)
+            arrays[f] = a
+    return Vectors(**arrays)
+
+
+def _load_text(path: pathlib.Path, src: str) -> Vectors:
+    try:
+        text = path.read_text(encoding="ascii")
+    except (OSError, UnicodeDecodeError) as e:
+        raise InvalidVectors(f"cannot read as ASCII text ({e})", source=src) from None
+    floats: list[list[float]] = []
+    flags: list[list[bool]] = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        body = line.split("#", 1)[0].split()
+        if not body:
+            continue
+        row = len(floats)
+        if len(body) != 15:
+            raise InvalidVectors(f"line {lineno} has {len(body)} fields; a vector has 15 "
+                                 "(12 hex floats and 3 flags)", row=row,
+                                 field=_TEXT_FIELDS[min(len(body), 14)], source=src)
+        vals = []
+        for k, tok in enumerate(body[:12]):
+            if not _HEX.fullmatch(tok):
+                raise InvalidVectors(f"line {lineno}: {tok!r} is not a hex float "
+                                     "(write float.hex() values, e.g. 0x1.8p-1)", row=row,
+                                     field=_TEXT_FIELDS[k], source=src)
+            vals.append(float.fromhex(tok))
+        fl = []
+        for k, tok in enumerate(body[12:], start=12):
+            if tok not in ("0", "1"):
+                raise InvalidVectors(f"line {lineno}: flag {tok!r} must be 0 or 1", row=row,
+                                     field=_TEXT_FIELDS[k], source=src)
+            fl.append(tok == "1")
+        floats.append(vals)
+        flags.append(fl)
+    if not floats:
+        return Vectors.empty()
+    a = np.array(floats, dtype=np.float64)
+    return Vectors(a[:, 0:3], a[:, 3:6], a[:, 6:9], a[:, 9:12], np.array(flags, dtype=bool))
+
+
+def save(path: str | pathlib.Path, vectors: Vectors, **extra: np.ndarray) -> None:
+    """Write vectors (``.npz`` or text by suffix); bit-exact, signed zeros included.
+
+    ``extra`` arrays go into an ``.npz`` beside the five fields (ignored by :func:`load`).
+    """
+    path = pathlib.Path(path)
+    kind = _suffix(path)
+    if kind == ".npz":
+        with open(path, "wb") as fh:
+            np.savez(fh, **{f: getattr(vectors, f) for f in FIELDS}, **extra)
+        return
+    lines = [TEXT_HEADER]
+    for i in range(len(vectors)):
+        vals = [float(x).hex() for f in FLOAT_FIELDS for x in getattr(vectors, f)[i]]
+        vals += ["1" if p else "0" for p in vectors.parallel[i]]
+        lines.append(" ".join(vals))
+    path.write_text("\n".join(lines) + "\n", encoding="ascii")
+
+
+# --- exact directed reciprocal -------------------------------------------------------------
+_SPLIT = 134217729.0  # 2^27 + 1, Veltkamp's splitter for binary64
+
+
+def _two_prod(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """p = fl(a*b) and e with a*b = p + e exactly (Dekker), if no over/underflow."""
+    p = a * b
+    c = _SPLIT * a
+    ah = c - (c - a)
+    al = a - ah
+    c = _SPLIT * b
+    bh = c - (c - b)
+    bl = b - bh
+    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    return p, e
+
+
+def recip_up(d: np.ndarray) -> np.ndarray:
+    """1/d rounded toward +inf in binary64, exactly, for non-zero finite d.
+
+    The round-to-nearest quotient q is off by at most one ulp; the sign of the exact
+    residual q*d - 1 = (p - 1) + e (Dekker's product; p - 1 is exact by Sterbenz as
+    p is within an ulp of 1) tells whether q is below 1/d, and then q moves one ulp up.
+    Magnitudes where the residual could over- or underflow go through gmpy2.
+    """
+    d = np.asarray(d, dtype=np.float64)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        q = 1.0 / d
+        p, e = _two_prod(q, d)
+        r = (p - 1.0) + e
+    ok = (np.abs(d) > 2.0**-900) & (np.abs(d) < 2.0**900)
+    below = np.where(d > 0, r < 0, r > 0)  # q < 1/d
+    out = np.where(below, np.nextafter(q, np.inf), q)
+    if not ok.all():
+        import gmpy2
+        ctx = gmpy2.ieee(64)
+        ctx.round = gmpy2.RoundUp
+        flat = out.reshape(-1)
+        for i in np.flatnonzero(~ok.reshape(-1)):
+            flat[i] = float(ctx.div(1, gmpy2.mpfr(float(d.reshape(-1)[i]), 53)))
+    return out
+
+
+# --- workloads ---------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class Workload:
+    """A named generator: ``shard(rng, size) -> Vectors`` and, for ``hard``, its kinds."""
+
+    name: str
+    summary: str
+    shard: Callable[[np.random.Generator, int], Vectors]
+    kinds: tuple[str, ...] | None = None
+
+
+def _uniform(rng: np.random.Generator, m: int) -> Vectors:
+    o = rng.uniform(-1.0, 1.0, (m, 3))
+    d = rng.uniform(-1.0, 1.0, (m, 3))
+    lo = rng.uniform(-1.0, 1.0, (m, 3))
+    u = 1.0 - rng.random((m, 3))                       # (0, 1]
+    hi = lo + u * np.minimum(1.0, 1.0 - lo)            # 1 - lo is exact for lo in [0, 1)
+    par = d == 0.0
+    with np.errstate(divide="ignore"):
+        inv = 1.0 / d                                  # d == 0 (flagged parallel): inf
+    return Vectors(o, inv, lo, hi, par)
+
+
+_FRAC = np.uint64((1 << 52) - 1)
+
+
+def _random_fraction(rng: np.random.Generator, u: np.ndarray) -> np.ndarray:
+    """u with its 52 fraction bits replaced by random bits (sign and exponent kept)."""
+    bits = rng.integers(0, 1 << 52, size=u.shape, dtype=np.uint64)
+    return ((u.view(np.uint64) & ~_FRAC) | bits).view(np.float64)
+
+
+def _authors_value(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    u = rng.uniform(-1.0, 1.0, shape)
+    bad = (u == 0.0) | (np.abs(u) == 1.0)   # binade of 0 or 1: redrawn (probability 2^-52)
+    while bad.any():
+        u[bad] = rng.uniform(-1.0, 1.0, int(bad.sum()))
+        bad = (u == 0.0) | (np.abs(u) == 1.0)
+    return _random_fraction(rng, u)
+
+
+def _raabb(rng: np.random.Generator, m: int) -> Vectors:
+    o = _authors_value(rng, (m, 3))
+    d = _authors_value(rng, (m, 3))
+    lo = _authors_value(rng, (m, 3))
+    # extent: the same distribution restricted to [0, 1), redrawn until lo + extent <= 1.
+    # Binades K with extent >= 2^-K1 cannot fit where 2^-K1 > 4 (1 - lo), so each row draws
+    # from binades >= K1 (u * 2^-K1 scales the binade of u, keeping the distribution's
+    # shape): the same conditional distribution, accepted with probability >= 1/8 a round.
+    _, ex = np.frexp(1.0 - lo)
+    k1 = np.maximum(0, -ex - 2)
+    ext = np.zeros((m, 3))
+    todo = np.ones((m, 3), bool)
+    while todo.any():
+        u = rng.random(int(todo.sum())) * np.ldexp(1.0, -k1[todo])
+        e = _random_fraction(rng, u)
+        fits = (e > 0.0) & (lo[todo] + e <= 1.0)
+        idx = np.flatnonzero(todo.reshape(-1))[fits]
+        ext.reshape(-1)[idx] = e[fits]
+        todo.reshape(-1)[idx] = False
+    hi = lo + ext
+    return Vectors(o, recip_up(d), lo, hi, np.zeros((m, 3), bool))
+
+
+# --- the hard workload ---------------------------------------------------------------------------
+def _log_uniform(rng: np.random.Generator, lo_exp: float, hi_exp: float, shape) -> np.ndarray:
+    return np.exp2(rng.uniform(lo_exp, hi_exp, shape))
+
+
+def _signs(rng: np.random.Generator, shape) -> np.ndarray:
+    return np.where(rng.random(shape) < 0.5, -1.0, 1.0)
+
+
+def _box(rng: np.random.Generator, m: int, scale: np.ndarray | float = 1.0):
+    lo = rng.uniform(-1.0, 1.0, (m, 3))
+    ext = _log_uniform(rng, -8, 1, (m, 3))
+    s = np.reshape(scale, (-1, 1)) if np.ndim(scale) else scale
+    return lo * s, (lo + ext) * s
+
+
+def _dirs(rng: np.random.Generator, m: int, k: int = 3) -> np.ndarray:
+    """Direction components with |d| in [2^-8, 1] and random signs."""
+    return _signs(rng, (m, k)) * _log_uniform(rng, -8, 0, (m, k))
+
+
+def _ulps(x: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """x moved j ulps (j may be negative; |j| small)."""
+    x = x.copy()
+    for step in range(int(np.max(np.abs(j), initial=0))):
+        x = np.where(j > step, np.nextafter(x, np.inf), x)
+        x = np.where(-j > step, np.nextafter(x, -np.inf), x)
+    return x
+
+
+def _in_box(rng: np.random.Generator, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    return lo + rng.random(lo.shape) * (hi - lo)
+
+
+def _aimed(rng: np.random.Generator, p: np.ndarray, lo, hi, scale=1.0) -> Vectors:
+    """A ray through the point p (rounding aside): o = p - s*d with s in [1/4, 4)."""
+    m = p.shape[0]
+    d = _dirs(rng, m)
+    s = _log_uniform(rng, -2, 2, (m, 1)) * (np.reshape(scale, (-1, 1)) if np.ndim(scale) else scale)
+    o = p - s * d
+    return Vectors(o, 1.0 / d, lo, hi, np.zeros((m, 3), bool))
+
+
+def _graze(rng: np.random.Generator, m: int, corner: bool) -> Vectors:
+    lo, hi = _box(rng, m)
+    p = _in_box(rng, lo, hi)
+    side = np.where(rng.random((m, 3)) < 0.5, lo, hi)
+    fixed = np.ones((m, 3), bool)
+    if not corner:
+        fixed[np.arange(m), rng.integers(0, 3, m)] = False
+    nudge = np.where(rng.random((m, 3)) < 0.5, rng.integers(-3, 4, (m, 3)), 0)
+    p = np.where(fixed, _ulps(side, nudge), p)
+    return _aimed(rng, p, lo, hi)
+
+
+def _dyadic(rng: np.random.Generator, shape, bits: int = 6) -> np.ndarray:
+    return rng.integers(-(1 << bits), 1 << bits, shape).astype(np.float64) / 2.0 ** rng.integers(0, 5, shape)
+
+
+def _graze_exact(rng: np.random.Generator, m: int, corner: bool) -> Vectors:
+    """Dyadic box, point on an edge/corner, power-of-two direction and distance: the
+    ray passes *exactly* through the edge or corner (exact t-value ties)."""
+    a, b = _dyadic(rng, (m, 3)), _dyadic(rng, (m, 3))
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    p = _in_box(rng, lo, hi)
+    p = np.round(p * 64) / 64
+    p = np.clip(p, lo, hi)
+    side = np.where(rng.random((m, 3)) < 0.5, lo, hi)
+    fixed = np.ones((m, 3), bool)
+    if not corner:
+        fixed[np.arange(m), rng.integers(0, 3, m)] = False
+    p = np.where(fixed, side, p)
+    d = _signs(rng, (m, 3)) * np.ldexp(1.0, rng.integers(-3, 4, (m, 3)))
+    s = np.ldexp(1.0, rng.integers(-2, 3, (m, 1)))
+    return Vectors(p - s * d, 1.0 / d, lo, hi, np.zeros((m, 3), bool))
+
+
+def _origin_on_face(rng: np.random.Generator, m: int) -> Vectors:
+    lo, hi = _box(rng, m)
+    o = rng.uniform(-2.0, 2.0, (m, 3))
+    on = rng.random((m, 3)) < 0.5
+    on[np.arange(m), rng.integers(0, 3, m)] = True
+    o = np.where(on, np.where(rng.random((m, 3)) < 0.5, lo, hi), o)
+    d = _dirs(rng, m)
+    return Vectors(o, 1.0 / d, lo, hi, np.zeros((m, 3), bool))
+
+
+def _parallel(rng: np.random.Generator, m: int) -> Vectors:
+    lo, hi = _box(rng, m)
+    v = _aimed(rng, _in_box(rng, lo, hi), lo, hi)
+    par = rng.random((m, 3)) < 0.4
+    par[np.arange(m), rng.integers(0, 3, m)] = True
+    par[par.all(axis=1), rng.integers(0, 3, int(par.all(axis=1).sum()))] = False
+    # the origin on a parallel axis: inside, exactly on a face, one ulp outside, or far
+    mode = rng.integers(0, 5, (m, 3))
+    o = np.select([mode == 0, mode == 1, mode == 2, mode == 3],
+                  [_in_box(rng, lo, hi), lo, hi, np.nextafter(lo, -np.inf)],
+                  rng.uniform(-4.0, 4.0, (m, 3)))
+    o = np.where(par, o, v.origin)
+    # inv_dir of a parallel axis is ignored by the algorithms: give it junk
+    junk = np.array([0.0, -0.0, np.inf, -np.inf, 3.0, -1e300])[rng.integers(0, 6, (m, 3))]
+    return Vectors(o, np.where(par, junk, v.inv_dir), lo, hi, par)
+
+
+def _flat_box(rng: np.random.Generator, m: int) -> Vectors:
+    lo, hi = _box(rng, m)
+    flat = rng.random((m, 3)) < 0.5
+    flat[np.arange(m), rng.integers(0, 3, m)] = True
+    hi = np.where(flat, lo, hi)
+    p = _in_box(rng, lo, hi)
+    p = np.where(rng.random((m, 3)) < 0.25, _ulps(p, rng.integers(-2, 3, (m, 3))), p)
+    return _aimed(rng, p, lo, hi)
+
+
+def _tiny_box(rng: np.random.Generator, m: int) -> Vectors:
+    c = rng.uniform(-1.0, 1.0, (m, 3)) * _log_uniform(rng, -30, 0, (m, 1))
+    half = np.ldexp(1.0, rng.integers(-60, -19, (m, 1))) * rng.uniform(0.5, 1.0, (m, 3))
+    lo, hi = c - half, c + half
+    p = c + half * rng.uniform(-1.5, 1.5, (m, 3))
+    return _aimed(rng, p, lo, hi)
+
+
+def _huge(rng: np.random.Generator, m: int) -> Vectors:
+    scale = np.ldexp(1.0, rng.integers(8, 1000, m))
+    lo, hi = _box(rng, m, scale)
+    # half: a huge box around a modest origin
+    around = rng.random(m) < 0.5
+    lo = np.where(around[:, None], -scale[:, None] * rng.uniform(0.5, 1, (m, 3)), lo)
+    hi = np.where(around[:, None], scale[:, None] * rng.uniform(0.5, 1, (m, 3)), hi)
+    return _aimed(rng, _in_box(rng, lo, hi), lo, hi, np.where(around, 1.0, scale))
+
+
+#: log2 of reciprocal magnitudes at the overflow of E = 5, 8 and 11 (Omega ~ 2^16, 2^128, 2^1024)
+_OVERFLOW_EXP = np.array([15, 16, 17, 127, 128, 129, 1021, 1022, 1023])
+
+
+def _tiny_dir(rng: np.random.Generator, m: int) -> Vectors:
+    lo, hi = _box(rng, m)
+    v = _aimed(rng, _in_box(rng, lo, hi), lo, hi)
+    small = rng.random((m, 3)) < 0.4
+    small[np.arange(m), rng.integers(0, 3, m)] = True
+    e = _OVERFLOW_EXP[rng.integers(0, len(_OVERFLOW_EXP), (m, 3))]
+    # |inv| = 2^e times a factor within a few ulps of 1, or of (2 - 2^-M) (Omega's significand)
+    sig = np.where(rng.random((m, 3)) < 0.5, 1.0, 2.0 - np.ldexp(1.0, -rng.integers(1, 24, (m, 3))))
+    sig = _ulps(sig, rng.integers(-2, 3, (m, 3)))
+    mag = np.ldexp(sig, np.minimum(e, 1023) - (sig >= 2.0))
+    inv = _signs(rng, (m, 3)) * mag
+    return Vectors(v.origin, np.where(small, inv, v.inv_dir), lo, hi, v.parallel)
+
+
+def _subnormal(rng: np.random.Generator, m: int) -> Vectors:
+    # coordinates at the subnormal ranges of E = 5 (2^-24..2^-14), E = 8 (2^-149..2^-126)
+    # and binary64 (below 2^-1022); or a subnormal reciprocal (huge direction)
+    scale = np.ldexp(1.0, np.array([-20, -140, -1050, -1070])[rng.integers(0, 4, m)])
+    lo, hi = _box(rng, m, scale)
+    v = _aimed(rng, _in_box(rng, lo, hi), lo, hi, scale)
+    sub_inv = rng.random((m, 3)) < 0.2
+    inv = np.where(sub_inv, _signs(rng, (m, 3)) * np.ldexp(rng.uniform(0.5, 1, (m, 3)), -1030),
+                   v.inv_dir)
+    # half of the vectors keep a plain origin at the box's scale (coordinates near zero)
+    return Vectors(v.origin, inv, lo, hi, v.parallel)
+
+
+def _pow2_recip(rng: np.random.Generator, m: int) -> Vectors:
+    a, b = _dyadic(rng, (m, 3)), _dyadic(rng, (m, 3))
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    o = _dyadic(rng, (m, 3))
+    inv = _signs(rng, (m, 3)) * np.ldexp(1.0, rng.integers(-20, 21, (m, 3)))
+    return Vectors(o, inv, lo, hi, np.zeros((m, 3), bool))
+
+
+def _wide(rng: np.random.Generator, m: int) -> Vectors:
+    def v(shape):
+        return _signs(rng, shape) * _log_uniform(rng, -1074, 1020, shape)
+    a, b = v((m, 3)), v((m, 3))
+    return Vectors(v((m, 3)), v((m, 3)), np.minimum(a, b), np.maximum(a, b), np.zeros((m, 3), bool))
+
+
+#: the hard workload's sub-generators, in the order they are interleaved
+HARD_GENERATORS: dict[str, Callable[[np.random.Generator, int], Vectors]] = {
+    "graze-edge": lambda rng, m: _graze(rng, m, corner=False),
+    "graze-corner": lambda rng, m: _graze(rng, m, corner=True),
+    "graze-edge-exact": lambda rng, m: _graze_exact(rng, m, corner=False),
+    "graze-corner-exact": lambda rng, m: _graze_exact(rng, m, corner=True),
+    "origin-on-face": _origin_on_face,
+    "parallel": _parallel,
+    "flat-box": _flat_box,
+    "tiny-box": _tiny_box,
+    "huge": _huge,
+    "tiny-dir": _tiny_dir,
+    "subnormal": _subnormal,
+    "pow2-recip": _pow2_recip,
+    "wide-range": _wide,
+}
+HARD_KINDS = tuple(HARD_GENERATORS)
+
+
+def _hard(rng: np.random.Generator, m: int) -> Vectors:
+    out = Vectors(*(np.zeros((m, 3)) for _ in range(4)), np.zeros((m, 3), bool))
+    k = len(HARD_KINDS)
+    with np.errstate(over="ignore", under="ignore"):
+        for i, gen in enumerate(HARD_GENERATORS.values()):
+            rows = np.arange(i, m, k)
+            part = gen(rng, len(rows))
+            for f in FIELDS:
+                getattr(out, f)[rows] = getattr(part, f)
+    return out
+
+
+WORKLOADS: dict[str, Workload] = {
+    "uniform": Workload("uniform", "origin, direction, box in [-1, 1]; inv_dir = 1/d", _uniform),
+    "raabb": Workload("raabb", "the authors' sampling: random fraction bits, inv_dir = RTP(1/d)",
+                      _raabb),
+    "hard": Workload("hard", "adversarial: grazing, on faces, parallel, flat/tiny/huge boxes, "
+                     "reciprocals near overflow, subnormals", _hard, HARD_KINDS),
+}
+
+
+def get_workload(name: str) -> Workload:
+    try:
+        return WORKLOADS[name]
+    except KeyError:
+        raise InvalidParameter("--workload", "one of " + ", ".join(WORKLOADS), name) from None
+
+
+def check_seed(seed: int) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= SEED_MAX:
+        raise InvalidParameter("--seed", f"an integer in 0..{SEED_MAX}", seed)
+    return int(seed)
+
+
+def shard(name: str, seed: int, index: int) -> Vectors:
+    """Shard ``index`` of the workload's stream: :data:`SHARD_SIZE` vectors."""
+    w = get_workload(name)
+    rng = np.random.default_rng(np.random.SeedSequence([check_seed(seed), int(index)]))
+    return w.shard(rng, SHARD_SIZE)
+
+
+def stream(name: str, seed: int, start: int, stop: int) -> Vectors:
+    """Vectors ``start .. stop-1`` of the workload's stream (whole shards, then sliced)."""
+    if not 0 <= start <= stop:
+        raise ValueError(f"need 0 <= start <= stop; got {start}, {stop}")
+    parts = []
+    for k in range(start // SHARD_SIZE, -(-stop // SHARD_SIZE)):
+        a = max(start - k * SHARD_SIZE, 0)
+        b = min(stop - k * SHARD_SIZE, SHARD_SIZE)
+        parts.append(shard(name, seed, k)[a:b])
+    return Vectors.concat(parts)
+
+
+def generate(name: str, n: int, seed: int, *, shard: int = 0) -> Vectors:
+    """n vectors of the workload, starting at the beginning of shard ``shard``."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise InvalidParameter("n", "a non-negative integer", n)
+    start = int(shard) * SHARD_SIZE
+    return stream(name, seed, start, start + int(n))
+
+
+def iter_chunks(name: str, n: int, seed: int, chunk: int = SHARD_SIZE) -> Iterator[Vectors]:
+    """The first n vectors of the stream, ``chunk`` at a time (the last may be shorter)."""
+    if chunk <= 0:
+        raise InvalidParameter("chunk", "a positive integer", chunk)
+    get_workload(name)
+    for start in range(0, n, chunk):
+        yield stream(name, seed, start, min(n, start + chunk))
+
+
+def kinds(name: str, start: int, stop: int) -> np.ndarray | None:
+    """The sub-generator name of each row ``start .. stop-1`` (None: no kinds)."""
+    w = get_workload(name)
+    if w.kinds is None:
+        return None
+    idx = np.arange(start, stop) % SHARD_SIZE % len(w.kinds)
+    return np.array(w.kinds, dtype=object)[idx]
+
+
+def describe(name: str) -> str:
+    return get_workload(name).summary
+
+
+__all__ = ["FIELDS", "HARD_KINDS", "SHARD_SIZE", "Vectors", "WORKLOADS", "generate",
+           "iter_chunks", "kinds", "load", "recip_up", "save", "shard", "stream"]
+
