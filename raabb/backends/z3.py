@@ -1,0 +1,296 @@
+"""The bit-precise backend: the algorithm in z3's IEEE floating-point theory.
+
+Values are FP terms. Where the SMT-LIB theory computes exactly what the hardware does
+(IEEE subnormals, M >= 2, and for subtraction p >= E) each operation is the theory's own
+correctly rounded operation, so the encoding *is* IEEE 754 by the theory's definition.
+Elsewhere it composes theory operations with explicit, documented steps:
+
+* **p < E subtraction** (z3 refuses ``fp.sub`` when ebits > sbits): subtract in a sort
+  with more significand bits and the same exponent range, then round to the format.
+  For RTP/RTN this is exact (directed roundings compose: RTN_F(RTN_G(x)) = RTN_F(x) for
+  F inside G). For RNE, which does not compose, the wide result is rounded *to odd*
+  (truncate, then set the last bit if inexact) with >= 2 extra bits; RNE after
+  round-to-odd is correct (Boldo & Melquiond 2008).
+* **M = 1** (z3's sorts need at least 3 significand bits): values live in FPSort(E, 3)
+  on the 1-fraction-bit grid; results are computed as above in a wider sort and rounded
+  to the grid by integer steps on the bit pattern (the pattern order is the magnitude
+  order; carries into the exponent and into infinity are IEEE's overflow, §7.4).
+* **Flush-to-zero**: round with an unbounded exponent (a sort with a wider exponent),
+  clamp overflow per §7.4, then flush a nonzero result below 2^emin as the semantics
+  say; then convert (exactly) into the format's sort.
+* **0 * inf := 0**: a mux on the operands' classes.
+
+Every composed step is checked against the gmpy2 model on concrete values (tests), and
+the facts the prover needs from them are checked bit-precisely per format
+(proofs/obligations).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+try:
+    import z3
+except ImportError as e:  # pragma: no cover
+    from raabb.errors import BackendUnavailable
+    raise BackendUnavailable("the z3 backend needs z3: pip install z3-solver") from e
+
+from raabb.arith import Arith, Round, StrictValue
+from raabb.errors import InvalidParameter
+from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
+
+_RM = {Round.NEAREST: z3.RNE, Round.UP: z3.RTP, Round.DOWN: z3.RTN}
+
+
+class ZVal(StrictValue):
+    __slots__ = ("t",)
+
+    def __init__(self, t: Any) -> None:
+        self.t = t
+
+
+class ZBool(StrictValue):
+    __slots__ = ("b",)
+
+    def __init__(self, b: Any) -> None:
+        self.b = b
+
+
+class ZIn(StrictValue):
+    __slots__ = ("t",)
+
+    def __init__(self, t: Any) -> None:
+        self.t = t
+
+
+def _sort(e: int, p: int) -> z3.FPSortRef:
+    return z3.FPSort(e, p)
+
+
+class Z3FPArith(Arith):
+    """The z3 floating-point backend (bit-precise)."""
+
+    EXACT = True
+    VECTORISED = False
+    SYMBOLIC = True
+    NAME = "z3"
+
+    def __init__(self, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
+                 inputs: Format = FLOAT64) -> None:
+        super().__init__(fmt, sem, inputs)
+        self.p = fmt.precision
+        self.sort = _sort(fmt.exp_bits, max(self.p, 3))           # where values live
+        self.in_sort = _sort(inputs.exp_bits, inputs.precision)
+        self.native = self.p >= 3 and not fmt.ftz                 # theory ops are the format's
+        # the exponent width for "unbounded exponent" rounding (FTZ): wide enough for every
+        # product of two format values and for every input value, with no underflow
+        self.e_wide = max(fmt.exp_bits + 2, inputs.exp_bits + 1)
+
+    # --- the rounding pipeline -----------------------------------------------------------
+    def _op_wide(self, kind: str, rnd: Round, args: tuple, e_out: int, p_out: int) -> Any:
+        """Compute op(args) rounded to FPSort(e_out, p_out) in direction rnd, or rounded to
+        odd there when rnd is RNE (the caller then rounds to nearest)."""
+        w = _sort(e_out, p_out)
+        if kind == "convert":
+            (x,) = args
+
+            def f(rm):
+                return z3.fpToFP(rm, x, w)
+        else:
+            a, b = (z3.fpToFP(z3.RNE(), t, w) for t in args)      # exact: w contains them
+
+            def f(rm):
+                return z3.fpSub(rm, a, b) if kind == "sub" else z3.fpMul(rm, a, b)
+        if rnd is not Round.NEAREST:
+            return f(_RM[rnd]())
+        # round to odd: truncate, and set the last bit when the result is inexact
+        rz, ru, rd = f(z3.RTZ()), f(z3.RTP()), f(z3.RTN())
+        inexact = z3.Not(z3.fpEQ(ru, rd))
+        bits = z3.fpToIEEEBV(rz)
+        odd = z3.fpBVToFP(bits | z3.BitVecVal(1, bits.size()), w)
+        return z3.If(z3.Or(z3.fpIsNaN(rz), z3.Not(inexact)), rz, odd)
+
+    def _round_pattern(self, y: Any, rnd: Round, e_y: int, p_y: int) -> Any:
+        """Round y (in FPSort(e_y, p_y), p_y - 1 > M fraction bits) to M fraction bits by
+        integer steps on its bit pattern; the result stays in FPSort(e_y, p_y)."""
+        m = self.fmt.frac_bits
+        k = (p_y - 1) - m
+        width = e_y + p_y
+        bits = z3.fpToIEEEBV(y)
+        sign = z3.Extract(width - 1, width - 1, bits)
+        mag = z3.Extract(width - 2, 0, bits)
+        n = width - 1
+        keep = z3.LShR(mag, k)
+        low = mag & z3.BitVecVal((1 << k) - 1, n)
+        negative = sign == z3.BitVecVal(1, 1)
+        if rnd is Round.NEAREST:
+            half = z3.BitVecVal(1 << (k - 1), n)
+            odd = (keep & z3.BitVecVal(1, n)) == z3.BitVecVal(1, n)
+            up = z3.Or(z3.UGT(low, half), z3.And(low == half, odd))
+        else:
+            # away from zero in magnitude: RTP of a positive, RTN of a negative
+            away = negative if rnd is Round.DOWN else z3.Not(negative)
+            up = z3.And(away, low != z3.BitVecVal(0, n))
+        keep2 = z3.If(up, keep + z3.BitVecVal(1, n), keep)
+        out = z3.fpBVToFP(z3.Concat(sign, keep2 << k), _sort(e_y, p_y))
+        return z3.If(z3.Or(z3.fpIsNaN(y), z3.fpIsInf(y)), y, out)   # specials are exact
+
+    def _rounded(self, kind: str, rnd: Round, args: tuple, flush: str) -> Any:
+        fmt, p = self.fmt, self.p
+        if not fmt.ftz:
+            if self.native and not (kind == "sub" and p < fmt.exp_bits):
+                x = args
+                if kind == "convert":
+                    return z3.fpToFP(_RM[rnd](), x[0], self.sort)
+                if kind == "sub":
+                    return z3.fpSub(_RM[rnd](), x[0], x[1])
+                return z3.fpMul(_RM[rnd](), x[0], x[1])
+            # same exponent range (same subnormal grid), >= 2 extra significand bits
+            p_w = max(p + 2, fmt.exp_bits, 4)
+            y = self._op_wide(kind, rnd, args, fmt.exp_bits, p_w)
+            if p >= 3:
+                return z3.fpToFP(_RM[rnd](), y, self.sort)
+            r = self._round_pattern(y, rnd, fmt.exp_bits, p_w)
+            return z3.fpToFP(z3.RNE(), r, self.sort)             # exact: r is on the grid
+        # flush-to-zero: unbounded-exponent rounding at precision p, then clamp and flush
+        e_w = self.e_wide
+        p_w = max(p + 2, e_w, 4)
+        y = self._op_wide(kind, rnd, args, e_w, p_w)
+        if p >= 3:
+            r = z3.fpToFP(_RM[rnd](), y, _sort(e_w, p))
+            rs = _sort(e_w, p)
+        else:
+            r = self._round_pattern(y, rnd, e_w, p_w)
+            rs = _sort(e_w, p_w)
+        om = z3.FPVal(float(fmt.max_finite), rs)
+        nrm = z3.FPVal(float(fmt.min_normal), rs)
+        pinf, ninf = z3.fpPlusInfinity(rs), z3.fpMinusInfinity(rs)
+        # §7.4 overflow: the unbounded result beyond Omega is infinity, or Omega for the
+        # direction toward zero (RTN of a positive, RTP of a negative)
+        if rnd is Round.UP:
+            big_pos, big_neg = pinf, z3.fpNeg(om)
+        elif rnd is Round.DOWN:
+            big_pos, big_neg = om, ninf
+        else:
+            big_pos, big_neg = pinf, ninf
+        # (an infinite r here came from an infinite operand -- e_w is wide enough that no
+        # product of format values overflows it -- and is exact: it is not clamped)
+        finite = z3.Not(z3.fpIsInf(r))
+        r = z3.If(z3.And(finite, z3.fpGT(r, om)), big_pos,
+                  z3.If(z3.And(finite, z3.fpLT(r, z3.fpNeg(om))), big_neg, r))
+        # flush a nonzero result below the least normal
+        tiny = z3.And(z3.fpLT(z3.fpAbs(r), nrm), z3.Not(z3.fpIsZero(r)))
+        zero = z3.If(z3.fpIsNegative(r), z3.fpMinusZero(rs), z3.fpPlusZero(rs))
+        if flush == "directed" and rnd is Round.UP:
+            flushed = z3.If(z3.fpIsNegative(r), zero, nrm)        # RTP of a tiny positive
+        elif flush == "directed" and rnd is Round.DOWN:
+            flushed = z3.If(z3.fpIsNegative(r), z3.fpNeg(nrm), zero)
+        else:
+            flushed = zero                                        # a zero of the same sign
+        r = z3.If(tiny, flushed, r)
+        return z3.fpToFP(z3.RNE(), r, self.sort)                  # exact: r is a format value
+
+    # --- the basis -------------------------------------------------------------------
+    def input(self, x: Any) -> ZIn:
+        if isinstance(x, ZIn):
+            return x
+        if isinstance(x, (int, float)):
+            return ZIn(z3.FPVal(float(x), self.in_sort))
+        return ZIn(x)
+
+    def flag(self, p: Any) -> ZBool:
+        if isinstance(p, ZBool):
+            return p
+        return ZBool(z3.BoolVal(bool(p)) if isinstance(p, bool) else p)
+
+    def convert(self, x: ZIn, *, rnd: Round) -> ZVal:
+        if not isinstance(x, ZIn):
+            raise TypeError("convert() takes a raw input")
+        return ZVal(self._rounded("convert", rnd, (x.t,), self.sem.ftz_convert))
+
+    def sub(self, a: ZVal, b: ZVal, *, rnd: Round) -> ZVal:
+        return ZVal(self._rounded("sub", rnd, (a.t, b.t), self.sem.ftz_ops))
+
+    def mul(self, a: ZVal, b: ZVal, *, rnd: Round) -> ZVal:
+        r = self._rounded("mul", rnd, (a.t, b.t), self.sem.ftz_ops)
+        if self.sem.zero_times_inf == "zero":
+            x, y = a.t, b.t
+            zi = z3.Or(z3.And(z3.fpIsZero(x), z3.fpIsInf(y)), z3.And(z3.fpIsInf(x), z3.fpIsZero(y)))
+            neg = z3.Xor(z3.fpIsNegative(x), z3.fpIsNegative(y))
+            zero = z3.If(neg, z3.fpMinusZero(self.sort), z3.fpPlusZero(self.sort))
+            r = z3.If(zi, zero, r)                                # 0 * inf := 0 (sign xor)
+        return ZVal(r)
+
+    def neg(self, a: ZVal) -> ZVal:
+        return ZVal(z3.fpNeg(a.t))
+
+    def lt(self, a: ZVal, b: ZVal) -> ZBool:
+        return ZBool(z3.fpLT(a.t, b.t))
+
+    def le(self, a: ZVal, b: ZVal) -> ZBool:
+        return ZBool(z3.fpLEQ(a.t, b.t))
+
+    def select(self, c: ZBool, a: Any, b: Any) -> Any:
+        if not isinstance(c, ZBool):
+            raise TypeError("select's condition must be a boolean of this backend")
+        if isinstance(a, ZBool) and isinstance(b, ZBool):
+            return ZBool(z3.If(c.b, a.b, b.b))
+        return ZVal(z3.If(c.b, a.t, b.t))
+
+    def is_nan(self, a: ZVal) -> ZBool:
+        return ZBool(z3.fpIsNaN(a.t))
+
+    def is_inf(self, a: ZVal) -> ZBool:
+        return ZBool(z3.fpIsInf(a.t))
+
+    def is_zero(self, a: ZVal) -> ZBool:
+        return ZBool(z3.fpIsZero(a.t))
+
+    def sign_bit(self, a: ZVal) -> ZBool:
+        # fp.isNegative is false for NaN; the sign bit of a NaN is not observable in
+        # SMT-LIB. raabb's algorithms never branch on the sign of a NaN.
+        return ZBool(z3.fpIsNegative(a.t))
+
+    def and_(self, p: ZBool, q: ZBool) -> ZBool:
+        return ZBool(z3.And(p.b, q.b))
+
+    def or_(self, p: ZBool, q: ZBool) -> ZBool:
+        return ZBool(z3.Or(p.b, q.b))
+
+    def not_(self, p: ZBool) -> ZBool:
+        return ZBool(z3.Not(p.b))
+
+    def const(self, value: float) -> ZVal:
+        value = float(value)
+        if math.isnan(value):
+            return ZVal(z3.fpNaN(self.sort))
+        if math.isinf(value):
+            return ZVal(z3.fpPlusInfinity(self.sort) if value > 0 else z3.fpMinusInfinity(self.sort))
+        if value == 0:
+            return ZVal(z3.fpMinusZero(self.sort) if math.copysign(1, value) < 0
+                        else z3.fpPlusZero(self.sort))
+        from raabb.backends.abstract import _representable
+        from fractions import Fraction
+        if not _representable(Fraction(value), self.fmt):
+            raise InvalidParameter("constant", f"a value of {self.fmt.name}", value)
+        return ZVal(z3.FPVal(value, self.sort))
+
+    def const_bool(self, value: bool) -> ZBool:
+        return ZBool(z3.BoolVal(bool(value)))
+
+
+def fp_to_float(v: Any) -> float:
+    """A concrete z3 FP numeral (after simplify or from a model) as a Python float."""
+    v = z3.simplify(v)
+    if z3.is_fp_value(v):
+        if v.isNaN():
+            return math.nan
+        if v.isInf():
+            return math.inf if v.isPositive() else -math.inf
+        if v.isZero():
+            return -0.0 if v.isNegative() else 0.0
+        from fractions import Fraction
+        r = z3.simplify(z3.fpToReal(v))
+        return float(Fraction(r.as_fraction()))
+    raise ValueError(f"not a concrete FP value: {v}")
