@@ -154,28 +154,40 @@ GAP_REL = 4 * REL_ERR
 GAP_ABS = 8 * ABS_ERR
 #: t-values at least this large go to the exact path (the gap could overflow)
 T_LIMIT = 2.0**1020
-_SPLIT = 134217729.0  # 2^27 + 1, Veltkamp's splitter
+_SPLIT = 134217729.0  # 2^27 + 1, Veltkamp's splitter for binary64
 
 
-def _sub_is_exact(x: np.ndarray, y: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Whether s = fl(x - y) is exact: Knuth's TwoSum error term of x + (-y) is zero."""
+# --- error-free transformations (binary64, numpy) -------------------------------------------
+def two_prod(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """p = fl(x*y) and e with x*y = p + e exactly (Dekker), valid where
+    :func:`two_prod_valid` holds."""
+    p = x * y
+    c = _SPLIT * x
+    xh = c - (c - x)
+    xl = x - xh
+    c = _SPLIT * y
+    yh = c - (c - y)
+    yl = y - yh
+    return p, ((xh * yh - p) + xh * yl + xl * yh) + xl * yl
+
+
+def two_prod_valid(x: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Where Dekker's product is exact: no overflow in the split, no underflow of e."""
+    return (np.abs(x) < 2.0**995) & (np.abs(y) < 2.0**995) & (np.abs(p) >= 2.0**-960)
+
+
+def sub_is_exact(x: np.ndarray, y: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Whether s = fl(x - y) is exact: Knuth's TwoSum error of x + (-y) is zero (false
+    where s overflowed: the error is then NaN)."""
     bp = s - x
     ap = s - bp
     return ((x - ap) + (-y - bp)) == 0
 
 
-def _mul_is_exact(x: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Whether p = fl(x * y) is exact: Dekker's error term is zero, where it is valid
-    (no overflow in the split, no underflow of the error term); a zero x is exact."""
-    cx = _SPLIT * x
-    xh = cx - (cx - x)
-    xl = x - xh
-    cy = _SPLIT * y
-    yh = cy - (cy - y)
-    yl = y - yh
-    e = ((xh * yh - p) + xh * yl + xl * yh) + xl * yl
-    valid = (np.abs(x) < 2.0**995) & (np.abs(y) < 2.0**995) & (np.abs(p) >= 2.0**-960)
-    return (x == 0) | (valid & (e == 0))
+def mul_is_exact(x: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Whether p = fl(x * y) is exact: a zero factor, or a zero Dekker error where valid."""
+    _, e = two_prod(x, y)
+    return (x == 0) | (y == 0) | (two_prod_valid(x, y, p) & (e == 0))
 
 
 def _filter(o: np.ndarray, inv: np.ndarray, lo: np.ndarray, hi: np.ndarray, par: np.ndarray,
@@ -195,10 +207,10 @@ def _filter(o: np.ndarray, inv: np.ndarray, lo: np.ndarray, hi: np.ndarray, par:
         m_far = np.abs(t_far) * GAP_REL + GAP_ABS
         if find_exact:
             # an exact t has no error: its margin is 0, so exact ties are decided too
-            near_x = np.where(pos, _sub_is_exact(lo, o, a), _sub_is_exact(hi, o, b))
-            far_x = np.where(pos, _sub_is_exact(hi, o, b), _sub_is_exact(lo, o, a))
-            m_near = np.where(near_x & _mul_is_exact(near_d, inv, t_near), 0.0, m_near)
-            m_far = np.where(far_x & _mul_is_exact(far_d, inv, t_far), 0.0, m_far)
+            near_x = np.where(pos, sub_is_exact(lo, o, a), sub_is_exact(hi, o, b))
+            far_x = np.where(pos, sub_is_exact(hi, o, b), sub_is_exact(lo, o, a))
+            m_near = np.where(near_x & mul_is_exact(near_d, inv, t_near), 0.0, m_near)
+            m_far = np.where(far_x & mul_is_exact(far_d, inv, t_far), 0.0, m_far)
         big = (~par & ~((np.abs(t_near) < T_LIMIT) & (np.abs(t_far) < T_LIMIT))).any(axis=1)
         # rigorous enclosures: the margins are 4x the error, which covers these roundings
         # (below T_LIMIT nothing overflows); a parallel axis constrains nothing

@@ -294,22 +294,6 @@ def save(path: str | pathlib.Path, vectors: Vectors, **extra: np.ndarray) -> Non
 
 
 # --- exact directed reciprocal -------------------------------------------------------------
-_SPLIT = 134217729.0  # 2^27 + 1, Veltkamp's splitter for binary64
-
-
-def _two_prod(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """p = fl(a*b) and e with a*b = p + e exactly (Dekker), if no over/underflow."""
-    p = a * b
-    c = _SPLIT * a
-    ah = c - (c - a)
-    al = a - ah
-    c = _SPLIT * b
-    bh = c - (c - b)
-    bl = b - bh
-    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
-    return p, e
-
-
 def recip_up(d: np.ndarray) -> np.ndarray:
     """1/d rounded toward +inf in binary64, exactly, for non-zero finite d.
 
@@ -318,10 +302,12 @@ def recip_up(d: np.ndarray) -> np.ndarray:
     p is within an ulp of 1) tells whether q is below 1/d, and then q moves one ulp up.
     Magnitudes where the residual could over- or underflow go through gmpy2.
     """
+    from raabb.reference import two_prod
+
     d = np.asarray(d, dtype=np.float64)
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
         q = 1.0 / d
-        p, e = _two_prod(q, d)
+        p, e = two_prod(q, d)
         r = (p - 1.0) + e
     ok = (np.abs(d) > 2.0**-900) & (np.abs(d) < 2.0**900)
     below = np.where(d > 0, r < 0, r > 0)  # q < 1/d

@@ -1,0 +1,385 @@
+"""Bounds valid for every width at once: the sound basis of width skipping in sweeps.
+
+:class:`BoundsArith` interprets any algorithm (it is just another backend of the same
+definition) over *sets*: for a format ``Format(E, M0, subnormals)`` each value is, per
+vector, an interval ``[lo, hi]`` of extended reals plus a flag "may be NaN", that
+contains the value the exact backends (gmpy2, numpy) compute **at every width
+M >= M0** with the same E, subnormal mode and semantics. Booleans are three-valued
+(can be true / can be false). A vector whose decision comes out decided at M0 has that
+decision at every M >= M0, so a sweep emulates only the undecided ones
+(``tests/test_bounds.py`` checks this against the numpy emulation, width by width).
+
+Why the rules are sound, for F_M = F(E, M, subnormals) and M >= M0:
+
+* F_M0 is a subset of F_M (fewer fraction bits, the same exponent range; the IEEE
+  subnormal grid 2^(emin-M0) is a sub-grid of 2^(emin-M)), and Omega_M >= Omega_M0.
+* Every rounding (RNE/RTP/RTN; IEEE, or flush-to-zero in either flush mode) is monotone
+  and fixes F_M. So over an exact range [lo, hi] the rounded value lies in
+  [round_M(lo), round_M(hi)], and an endpoint in F_M0 rounds to itself.
+* For |x| <= Omega_M0 no width overflows, and |round_M(x) - x| <= u|x| + eta with
+  u = 2^-M0 and eta the absolute underflow error at M0: the subnormal spacing
+  2^(emin-M0) (IEEE), or 2^emin (FTZ: a flushed value).
+* Beyond: round_M(x) >= Omega_M0 for x >= Omega_M0 (and may be +inf), mirrored below.
+* RTP(x) >= x and RTN(x) <= x, except under flush-to-zero with the ``zero`` flush mode
+  (RTP of a tiny positive gives +0): there the bound is two-sided.
+
+The bounds' own binary64 arithmetic is not exact: an endpoint is used as it stands only
+when it is provably exact (a TwoSum / Dekker residual of zero, checked only where it
+matters: on endpoints that are values of F_M0); every other endpoint is widened by
+:data:`SLACK` * |x| + :data:`SLACK_ABS` beyond the rounding error, which covers its own
+half-ulp and the roundings of the widening. This is a containment bound, not a bit-exact
+result, so the house rule "no widening where bit-exactness is claimed" does not apply.
+
+Zeros are not told apart by sign (an interval reaching 0 has an unknown sign bit), and
+``is_inf`` / ``is_nan`` are decided only where the bound makes them certain.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from raabb.arith import Algorithm, Arith, Round, StrictValue, ray_box
+from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
+from raabb.reference import mul_is_exact, sub_is_exact
+from raabb.vectors import Vectors
+
+_INF = np.inf
+_ABS_BITS = np.uint64((1 << 63) - 1)
+_INF_BITS = np.float64(np.inf).view(np.uint64)
+#: relative widening of an inexact binary64 endpoint: covers its half-ulp (2^-53) and the
+#: three roundings of computing the widened bound, with room to spare
+SLACK = 2.0**-50
+#: absolute widening: the same for subnormal binary64 endpoints (ulp 2^-1074)
+SLACK_ABS = 2.0**-1070
+
+
+class BVal(StrictValue):
+    """A set of format values per vector: [lo, hi] (extended reals) and "may be NaN".
+
+    ``void`` (a Python bool) says whether some vector's set may have no number at all
+    (lo = +inf > hi = -inf: "surely NaN"); only a NaN constant makes such a set.
+    """
+
+    __slots__ = ("lo", "hi", "nan", "void", "_inf")
+
+    def __init__(self, lo: Any, hi: Any, nan: Any, void: bool = False) -> None:
+        self.lo, self.hi, self.nan, self.void = lo, hi, nan, void
+        self._inf: bool | None = None
+
+    def may_be_inf(self) -> bool:
+        """Whether some vector's set reaches an infinity (cached)."""
+        if self._inf is None:
+            self._inf = bool(np.any(self.lo == -_INF) or np.any(self.hi == _INF))
+        return self._inf
+
+    def __repr__(self) -> str:
+        return f"BVal(lo={self.lo!r}, hi={self.hi!r}, nan={self.nan!r})"
+
+    def nonempty(self) -> Any:
+        return (self.lo <= self.hi) if self.void else np.True_
+
+
+class BBool(StrictValue):
+    """A three-valued boolean per vector: ``t`` (can be true), ``f`` (can be false)."""
+
+    __slots__ = ("t", "f")
+
+    def __init__(self, t: Any, f: Any) -> None:
+        self.t, self.f = t, f
+
+    def __repr__(self) -> str:
+        return f"BBool(t={self.t!r}, f={self.f!r})"
+
+
+class BIn(StrictValue):
+    """A raw binary64 input array; only ``convert`` accepts it."""
+
+    __slots__ = ("x",)
+
+    def __init__(self, x: Any) -> None:
+        self.x = np.asarray(x, dtype=np.float64)
+
+
+def _where(m: Any, a: Any, b: Any) -> Any:
+    """np.where that skips the work when the mask is constant (it often is)."""
+    if np.ndim(m) == 0:
+        return a if m else b
+    if not m.any():
+        return b
+    if m.all():
+        return a
+    return np.where(m, a, b)
+
+
+class BoundsArith(Arith):
+    """Interval bounds valid simultaneously for every width M >= ``fmt.frac_bits``.
+
+    Args:
+        fmt: ``Format(E, M0, subnormals)``: the exponent width, the subnormal mode and
+            the least width M0 the bounds cover.
+        sem: the semantics (NaN policy, 0*inf, flush modes), as for the exact backends.
+    """
+
+    EXACT = False
+    VECTORISED = True
+    SYMBOLIC = False
+    NAME = "bounds"
+
+    def __init__(self, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
+                 inputs: Format = FLOAT64) -> None:
+        super().__init__(fmt, sem, inputs)
+        self._rel = 2.0 ** -fmt.frac_bits + SLACK               # u = 2^-M0, plus slack
+        eta = float(fmt.min_normal if fmt.ftz else fmt.min_subnormal)
+        self._abs = eta + SLACK_ABS
+        self._omega = float(fmt.max_finite)                     # the least Omega of M >= M0
+        self._min_normal = float(fmt.min_normal)
+        # binary64 fraction bits below the format's LSB (normal range): must be zero
+        self._low_bits = np.uint64((1 << (52 - fmt.frac_bits)) - 1)
+        self._omega_bits = np.float64(self._omega).view(np.uint64)
+        self._min_normal_bits = np.float64(self._min_normal).view(np.uint64)
+
+    # --- the rounding bound --------------------------------------------------------------
+    def representable(self, x: np.ndarray) -> np.ndarray:
+        """x in F(E, M0), or +-inf: such x round to themselves at every M >= M0."""
+        fmt = self.fmt
+        x = np.asarray(x, dtype=np.float64)
+        bits = x.view(np.uint64)
+        # normal range (and, at E = 11, binary64's own subnormals): the binary64 fraction
+        # bits below the format's LSB are zero. Few values pass this first test.
+        rep = (bits & self._low_bits) == 0
+        if not rep.any():
+            return rep
+        bits = bits & _ABS_BITS
+        rep &= ((bits <= self._omega_bits) & ((bits >= self._min_normal_bits) | (bits == 0))
+                | (bits == _INF_BITS))
+        if not fmt.ftz and fmt.exp_bits < 11:
+            tiny = (bits < self._min_normal_bits) & (bits != 0)
+            if tiny.any():
+                # the format's subnormals: multiples of 2^(emin - M0)
+                with np.errstate(all="ignore"):
+                    q = np.ldexp(x, fmt.frac_bits - fmt.emin)
+                rep = rep | (tiny & (q == np.trunc(q)))
+        return rep
+
+    def _round(self, lo: np.ndarray, hi: np.ndarray, nan: Any, rnd: Round, mode: str, *,
+               exact_lo: Any, exact_hi: Any, void: bool = False) -> BVal:
+        """The set of round_M(r) for r between the bounds, over every M >= M0.
+
+        ``lo``/``hi`` are binary64 bounds of the exact range, each within half an ulp of
+        a true bound; ``exact_lo(mask)`` / ``exact_hi(mask)`` say where (within ``mask``)
+        the endpoint is the true bound itself (True: everywhere).
+        """
+        omega, rel, ab = self._omega, self._rel, self._abs
+        flush_zero = self.fmt.ftz and mode == "zero"
+        up_safe = rnd is Round.UP and not flush_zero       # RTP(r) >= r
+        down_safe = rnd is Round.DOWN and not flush_zero   # RTN(r) <= r
+        lo_rep = None
+        with np.errstate(all="ignore"):
+            out = []
+            for x, exact, sign in ((lo, exact_lo, -1.0), (hi, exact_hi, 1.0)):
+                safe = up_safe if sign < 0 else down_safe
+                if safe and exact is True:
+                    out.append(x)    # RTP(r) >= r >= lo (RTN mirrored): lo is a bound
+                    continue
+                ax = np.abs(x)
+                # an inexact endpoint moves out by SLACK; the rounding error adds u|x| + eta
+                w = x + sign * (ax * SLACK + SLACK_ABS) if safe else x + sign * (ax * rel + ab)
+                # beyond +-Omega_M0: monotonicity and round(+-Omega_M0) = +-Omega_M0
+                # (|w| <= 1.5 |x| + eta, so below Omega_M0 / 2 nothing is beyond)
+                if np.max(ax, initial=0.0) >= 0.5 * omega:
+                    if sign < 0:
+                        w = _where(w < -omega, -_INF, _where(x > omega, omega, w))
+                    else:
+                        w = _where(w > omega, _INF, _where(x < -omega, -omega, w))
+                if x is lo and lo_rep is not None:
+                    rep = lo_rep      # a point (a converted input): one check serves both
+                else:
+                    rep = lo_rep = self.representable(x)
+                if exact is not True:
+                    rep = rep & exact(rep)
+                out.append(_where(rep, x, w))
+        return BVal(out[0], out[1], nan, void)
+
+    # --- inputs --------------------------------------------------------------------------
+    def input(self, x: Any) -> BIn:
+        return BIn(x)
+
+    def flag(self, p: Any) -> BBool:
+        p = np.asarray(p, dtype=bool)
+        return BBool(p, ~p)
+
+    # --- the basis -------------------------------------------------------------------------
+    def convert(self, x: BIn, *, rnd: Round) -> BVal:
+        if not isinstance(x, BIn):
+            raise TypeError("convert() takes a raw input (ar.input(x)), not a format value")
+        # a binary64 input is an exact point; converting it never gives NaN
+        return self._round(x.x, x.x, np.False_, rnd, self.sem.ftz_convert,
+                           exact_lo=True, exact_hi=True)
+
+    def sub(self, a: BVal, b: BVal, *, rnd: Round) -> BVal:
+        with np.errstate(all="ignore"):
+            lo = a.lo - b.hi
+            hi = a.hi - b.lo
+        # inf - inf (same signs) is NaN (IEEE 754 §7.2): that endpoint is unbounded
+        nan = a.nan | b.nan
+        if a.may_be_inf() or b.may_be_inf():
+            lo = np.where(np.isnan(lo), -_INF, lo)
+            hi = np.where(np.isnan(hi), _INF, hi)
+            nan = nan | ((a.hi == _INF) & (b.hi == _INF)) | ((a.lo == -_INF) & (b.lo == -_INF))
+
+        def exact_lo(m):
+            return _on(m, lambda i: sub_is_exact(_at(a.lo, i), _at(b.hi, i), _at(lo, i)))
+
+        def exact_hi(m):
+            return _on(m, lambda i: sub_is_exact(_at(a.hi, i), _at(b.lo, i), _at(hi, i)))
+
+        out = self._round(lo, hi, nan, rnd, self.sem.ftz_ops, exact_lo=exact_lo,
+                          exact_hi=exact_hi, void=a.void or b.void)
+        return self._keep_void(out, a, b)
+
+    def mul(self, a: BVal, b: BVal, *, rnd: Round) -> BVal:
+        infs = a.may_be_inf() or b.may_be_inf()
+        corners = []
+        with np.errstate(all="ignore"):
+            for x in (a.lo, a.hi):
+                for y in (b.lo, b.hi):
+                    p = x * y
+                    if infs:
+                        # a corner 0 * inf stands for limits along the box's edges, which
+                        # the other corners span; 0 also covers zero_times_inf = "zero"
+                        p = np.where(np.isnan(p), 0.0, p)
+                    corners.append((x, y, p))
+        ps = [c[2] for c in corners]
+        lo = np.minimum(np.minimum(ps[0], ps[1]), np.minimum(ps[2], ps[3]))
+        hi = np.maximum(np.maximum(ps[0], ps[1]), np.maximum(ps[2], ps[3]))
+        nan = a.nan | b.nan
+        if infs and self.sem.zero_times_inf == "nan":
+            a0, b0 = (a.lo <= 0) & (a.hi >= 0), (b.lo <= 0) & (b.hi >= 0)
+            a_inf = (a.lo == -_INF) | (a.hi == _INF)
+            b_inf = (b.lo == -_INF) | (b.hi == _INF)
+            nan = nan | (a0 & b_inf) | (a_inf & b0)
+
+        def exact_at(bound):
+            # the bound is exact iff every corner product equal to it is exact (a larger
+            # corner's exact value is above the bound; see the module docstring)
+            def check(m):
+                def on(i):
+                    ok = np.ones(len(i), bool)
+                    for x, y, p in corners:
+                        xi, yi, pi = _at(x, i), _at(y, i), _at(p, i)
+                        with np.errstate(all="ignore"):
+                            ex = mul_is_exact(xi, yi, pi) | (np.isinf(pi) & (np.isinf(xi) | np.isinf(yi)))
+                        ok &= (pi != _at(bound, i)) | ex
+                    return ok
+                return _on(m, on)
+            return check
+
+        out = self._round(lo, hi, nan, rnd, self.sem.ftz_ops, exact_lo=exact_at(lo),
+                          exact_hi=exact_at(hi), void=a.void or b.void)
+        return self._keep_void(out, a, b)
+
+    @staticmethod
+    def _keep_void(out: BVal, a: BVal, b: BVal) -> BVal:
+        """A surely-NaN operand gives a surely-NaN result (NaN propagates)."""
+        if not (a.void or b.void):
+            return out
+        empty = ~(a.nonempty() & b.nonempty())
+        return BVal(np.where(empty, _INF, out.lo), np.where(empty, -_INF, out.hi),
+                    out.nan | empty, True)
+
+    def neg(self, a: BVal) -> BVal:
+        return BVal(-a.hi, -a.lo, a.nan, a.void)
+
+    def lt(self, a: BVal, b: BVal) -> BBool:
+        both = a.nonempty() & b.nonempty()
+        return BBool(both & (a.lo < b.hi), a.nan | b.nan | (a.hi >= b.lo))
+
+    def le(self, a: BVal, b: BVal) -> BBool:
+        both = a.nonempty() & b.nonempty()
+        return BBool(both & (a.lo <= b.hi), a.nan | b.nan | (a.hi > b.lo))
+
+    def select(self, c: BBool, a: Any, b: Any) -> Any:
+        if not isinstance(c, BBool):
+            raise TypeError("select's condition must be a boolean of this backend")
+        if isinstance(a, BBool):
+            return BBool((c.t & a.t) | (c.f & b.t), (c.t & a.f) | (c.f & b.f))
+        if not np.any(c.f):
+            return a
+        if not np.any(c.t):
+            return b
+        lo, hi = _where(c.t, a.lo, b.lo), _where(c.t, a.hi, b.hi)
+        both = c.t & c.f
+        if np.any(both):
+            # an undecided condition takes the hull of both operands
+            lo = _where(both, np.minimum(a.lo, b.lo), lo)
+            hi = _where(both, np.maximum(a.hi, b.hi), hi)
+        return BVal(lo, hi, (c.t & a.nan) | (c.f & b.nan), a.void or b.void)
+
+    def is_nan(self, a: BVal) -> BBool:
+        return BBool(a.nan, a.nonempty())
+
+    def is_inf(self, a: BVal) -> BBool:
+        ne = a.nonempty()
+        only_inf = (a.lo == a.hi) & np.isinf(a.lo)
+        return BBool(ne & ((a.lo == -_INF) | (a.hi == _INF)), a.nan | (ne & ~only_inf))
+
+    def is_zero(self, a: BVal) -> BBool:
+        ne = a.nonempty()
+        return BBool(ne & (a.lo <= 0) & (a.hi >= 0), a.nan | (ne & ~((a.lo == 0) & (a.hi == 0))))
+
+    def sign_bit(self, a: BVal) -> BBool:
+        # zeros are not told apart: a set reaching 0 may hold -0 and +0; a NaN's sign bit
+        # may be either
+        ne = a.nonempty()
+        return BBool(a.nan | (ne & (a.lo <= 0)), a.nan | (ne & (a.hi >= 0)))
+
+    def and_(self, p: BBool, q: BBool) -> BBool:
+        return BBool(p.t & q.t, p.f | q.f)
+
+    def or_(self, p: BBool, q: BBool) -> BBool:
+        return BBool(p.t | q.t, p.f & q.f)
+
+    def not_(self, p: BBool) -> BBool:
+        return BBool(p.f, p.t)
+
+    def const(self, value: float) -> BVal:
+        v = float(value)
+        if np.isnan(v):
+            return BVal(np.float64(_INF), np.float64(-_INF), np.True_, True)
+        return BVal(np.float64(v), np.float64(v), np.False_)
+
+    def const_bool(self, value: bool) -> BBool:
+        return BBool(np.bool_(bool(value)), np.bool_(not value))
+
+
+def _at(x: Any, i: np.ndarray) -> Any:
+    """x at indices i (a 0-d array or scalar is the same everywhere)."""
+    return x if np.ndim(x) == 0 else x[i]
+
+
+def _on(mask: Any, fn) -> Any:
+    """fn evaluated only where ``mask`` holds; False elsewhere."""
+    if np.ndim(mask) == 0:
+        return np.asarray(fn(np.zeros(1, np.intp))[0] if mask else False)
+    idx = np.flatnonzero(mask)
+    out = np.zeros(mask.shape, bool)
+    if len(idx):
+        out[idx] = fn(idx)
+    return out
+
+
+def decide_bounds(alg: Algorithm, fmt: Format, vectors: Vectors,
+                  sem: Semantics = DEFAULT_SEMANTICS) -> tuple[np.ndarray, np.ndarray]:
+    """(decided, hit), bool (n,) each: where ``decided``, ``alg`` answers ``hit`` at every
+    width M >= fmt.frac_bits (same E, subnormal mode and semantics)."""
+    ar = BoundsArith(fmt, sem)
+    ray, box = ray_box(ar, tuple(vectors.origin.T), tuple(vectors.inv_dir.T),
+                       tuple(vectors.box_min.T), tuple(vectors.box_max.T),
+                       tuple(vectors.parallel.T))
+    out = alg.intersects(ar, ray, box)
+    n = len(vectors)
+    t = np.broadcast_to(out.t, (n,))
+    f = np.broadcast_to(out.f, (n,))
+    return t ^ f, t & ~f
