@@ -1,0 +1,697 @@
+"""The vectorised estimator: numpy, bit-exact with the gmpy2 model for every format.
+
+Every value of every format (E <= 11, M <= 52) is a binary64, so values are float64
+arrays. An operation computes its exact result as an unevaluated pair and rounds that
+pair once into the format:
+
+``X = (-1)^neg * (S + eps) * 2^k``, with ``S`` a binary64, ``eps`` exact and
+``|eps| <= ulp(S)/2``; the rounding only needs the sign ``r`` of ``|X| - S*2^k``.
+
+* convert: ``S = x``, ``eps = 0``.
+* sub: Knuth's TwoSum gives ``s = fl(a - b)`` and the exact error (valid with gradual
+  underflow; an overflowing or intermediate-overflowing TwoSum is redone on ``a/2, b/2``,
+  which is exact there because both operands are then >= 2^969).
+* mul: the mantissas of ``frexp`` (in [0.5, 1)) are multiplied with Dekker's TwoProduct,
+  so the exponent ``k = ka + kb`` may lie far outside binary64's range (E >= 10).
+
+Rounding ``(S, r, k)`` to the format works on the int64 bit pattern ``m`` of ``S``:
+inside one binade of binary64 the format's grid is "clear the low ``sh`` bits", with
+``sh = 52 - M + max(0, emin - exponent)`` (FTZ: ``sh = 52 - M``, unbounded exponent).
+``m' = m - [r < 0]`` and the sticky bit ``[r != 0]`` place the exact value in
+``[m', m' + 1)``: truncation, ``(m' + mask + sticky) & ~mask`` (up) and
+``(m' + half - 1 + (odd | sticky)) & ~mask`` (nearest-even) are then exact, also when
+a carry crosses into the next binade. Values below half the least subnormal quantum
+(``sh >= 53``), overflow (IEEE 754 §7.4) and the FTZ flush are classes of their own.
+
+Two paths compute this. :func:`_general_*` handles every lane, for every format and
+semantics (frexp-normalised, per-lane ``sh``). The fast paths of :class:`NumpyArith`
+apply where ``sh`` is one constant: a cheap test on the binary64 result's exponent
+field picks the lanes (usually all) where the fast formula is provably the same, and
+the rest (zeros, subnormals, huge, tiny, NaN, inf) go through the general path. Tests
+check both paths against gmpy2 bit for bit (``paths="general"`` forces the general one).
+
+Allocation: an operation allocates its result and a few temporaries. With glibc's
+default heap trimming, freed arrays are returned to the kernel and every new array
+page-faults, which costs more than the arithmetic itself; the first :class:`NumpyArith`
+therefore raises glibc's trim and mmap thresholds (:func:`tune_allocator`; set
+``RAABB_NO_MALLOPT=1`` to keep the defaults). It changes no result.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+import platform
+from typing import Any
+
+import numpy as np
+
+from raabb.arith import Arith, Round, StrictValue
+from raabb.errors import InvalidParameter
+from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
+
+I64 = np.int64
+F64 = np.float64
+U64 = np.uint64
+SIGN = I64(-(1 << 63))            # the sign bit of a binary64 pattern
+ABS = I64((1 << 63) - 1)          # everything but the sign bit
+FRAC = I64((1 << 52) - 1)         # the 52 fraction bits
+_ONE = I64(1)
+UP, DOWN, NEAREST = Round.UP, Round.DOWN, Round.NEAREST
+
+
+# --- the allocator ------------------------------------------------------------------------
+_TUNED = False
+
+
+def tune_allocator() -> bool:
+    """Keep freed memory in the heap (glibc ``mallopt``) so new arrays do not page-fault.
+
+    Raises ``M_TRIM_THRESHOLD`` to 512 MiB and ``M_MMAP_THRESHOLD`` to 32 MiB (the
+    largest glibc accepts). Results are unchanged; peak memory is what it was, but up to
+    512 MiB of freed memory may stay with the process. Does nothing (and returns False)
+    off glibc or with ``RAABB_NO_MALLOPT=1``.
+    """
+    global _TUNED
+    if _TUNED:
+        return True
+    if os.environ.get("RAABB_NO_MALLOPT", "") not in ("", "0"):
+        return False
+    if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
+        return False
+    try:
+        libc = ctypes.CDLL(None)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    m_trim_threshold, m_mmap_threshold = -1, -3
+    ok = mallopt(m_mmap_threshold, 32 << 20) == 1 and mallopt(m_trim_threshold, 512 << 20) == 1
+    _TUNED = bool(ok)
+    return _TUNED
+
+
+# --- values -------------------------------------------------------------------------------
+class NVal(StrictValue):
+    """Format values: ``a`` is a float64 ndarray, shape (n,) or 0-d (constants)."""
+
+    __slots__ = ("a",)
+
+    def __init__(self, a: np.ndarray) -> None:
+        self.a = np.asarray(a, dtype=F64)        # ufuncs return numpy scalars for 0-d input
+
+    def __repr__(self) -> str:
+        return f"NVal({self.a!r})"
+
+
+class NBool(StrictValue):
+    """Booleans: ``a`` is a bool ndarray, shape (n,) or 0-d."""
+
+    __slots__ = ("a",)
+
+    def __init__(self, a: np.ndarray) -> None:
+        self.a = np.asarray(a, dtype=bool)
+
+    def __repr__(self) -> str:
+        return f"NBool({self.a!r})"
+
+
+class NIn(StrictValue):
+    """A raw binary64 input array; only ``convert`` accepts it.
+
+    It is treated as immutable: conversions of it are cached on it (keyed by format,
+    flush mode and direction), since a test converts each input in two directions.
+    """
+
+    __slots__ = ("a", "_cache")
+
+    def __init__(self, a: np.ndarray) -> None:
+        self.a = a
+        self._cache: dict = {}
+
+    def __repr__(self) -> str:
+        return f"NIn({self.a!r})"
+
+
+# --- per-format constants -----------------------------------------------------------------
+class _Grid:
+    """Constants of one format for the rounding kernels (see the module docstring)."""
+
+    def __init__(self, fmt: Format) -> None:
+        self.fmt = fmt
+        self.M = fmt.frac_bits
+        self.E = fmt.exp_bits
+        self.ftz = fmt.ftz
+        self.emin, self.emax = fmt.emin, fmt.emax
+        self.sh = 52 - self.M                            # grid step in a normal binade
+        self.mask = I64((1 << self.sh) - 1)
+        self.notmask = I64(~((1 << self.sh) - 1))
+        self.half_m1 = I64((1 << (self.sh - 1)) - 1) if self.sh else I64(0)
+        self.omega = float(fmt.max_finite)
+        self.min_normal = float(fmt.min_normal)
+        self.q_min = float(fmt.min_subnormal)            # 2^(emin - M)
+        self.e11 = self.E == 11
+        self.ieee64 = self.e11 and not self.ftz          # the grid is uniform in bit patterns
+        self.binary64 = self.ieee64 and self.M == 52     # the format is binary64 itself
+        self.exact_products = self.M + 1 <= 26           # p-bit x p-bit fits in 53 bits
+        # the fast-path ranges of |s| (int64 patterns of binary64 magnitudes): [lo, hi)
+        lo_normal = _pat(2.0 ** self.emin)
+        hi_normal = _pat(2.0 ** self.emax) if not self.e11 else _pat(np.inf)
+        # r = 0 (convert, exact products): the format's normal binades below the top one
+        # (E < 11: a carry out of the top binade must become inf), E11: up to DBL_MAX
+        self.range_exact = _range(lo_normal, hi_normal)
+        # r != 0 also needs m' = m - 1 in range: exclude |s| = 2^emin itself
+        self.range_sticky = _range(lo_normal + 1, hi_normal if not self.e11 else _pat(2.0 ** 1023))
+        # Dekker on raw E11 operands: no underflow of the partial products, no overflow
+        self.range_dekker11 = _range(_pat(2.0 ** -900), _pat(2.0 ** 1000))
+
+
+def _pat(x: float) -> int:
+    return int(np.array(x, F64).view(I64))
+
+
+def _range(lo: int, hi: int) -> tuple[Any, Any]:
+    return I64(lo), U64(hi - lo)
+
+
+@functools.lru_cache(maxsize=None)
+def _grid(fmt: Format) -> _Grid:
+    return _Grid(fmt)
+
+
+def _outside(bits: np.ndarray, rng: tuple[Any, Any]) -> np.ndarray:
+    """Lanes whose magnitude pattern is outside [lo, lo + span): one unsigned compare."""
+    lo, span = rng
+    t = np.bitwise_and(bits, ABS)
+    np.subtract(t, lo, out=t)
+    return np.greater_equal(t.view(U64), span)
+
+
+# --- the general path: every lane, every format --------------------------------------------
+def _round_general(g: _Grid, neg: np.ndarray, S: np.ndarray, r: np.ndarray, k: np.ndarray,
+                   rnd: Round, flush_directed: bool) -> np.ndarray:
+    """Round ``X = (-1)^neg * S' * 2^k`` to the format, with ``S`` in [0.5, 1) and ``r``
+    the sign of ``|X| - S * 2^k`` (int, -1/0/1). Returns float64 values (sign applied)."""
+    m = S.view(I64) - (r < 0)               # m' = m - [r<0]: the pattern at or below |X|
+    sticky = r != 0
+    ue = (m >> 52) - 1023 + k               # the unbiased exponent of |X|
+    if g.ftz:
+        sh = np.full(m.shape, g.sh, I64)    # FTZ: unbounded exponent, p bits everywhere
+    else:
+        sh = g.sh + np.maximum(0, g.emin - ue)   # gradual underflow: the subnormal grid
+    tiny = sh >= 53                         # |X| < 2^(emin-M), the least subnormal quantum
+    shc = np.minimum(sh, 52)
+    mask = (_ONE << shc) - 1
+    low = m & mask
+    trunc = m & ~mask
+    if rnd is NEAREST:
+        mag_up = None
+        # the last kept bit; at sh = 52 it is the hidden bit (the cell is [Q, 2Q): Q is odd)
+        odd = np.where(shc == 52, 1, (m >> shc) & 1)
+        half = np.where(shc > 0, _ONE << np.maximum(shc - 1, 0), 0)
+        inc = (low + (odd | sticky)) > half
+        # sh = 0 (M = 52, normal): S = fl64(X) is already the nearest; undo m' = m - 1
+        inc = np.where(shc == 0, r < 0, inc)
+    else:
+        mag_up = ~neg if rnd is UP else neg     # RTP rounds positive magnitudes up
+        inc = mag_up & ((low != 0) | sticky)
+    R = trunc + (inc.astype(I64) << shc)
+    rue = (R >> 52) - 1023 + k              # the unbiased exponent of the rounded value
+    over = rue > g.emax
+    with np.errstate(over="ignore", under="ignore"):
+        out = np.ldexp(R.view(F64), np.where(over | tiny, 0, k))
+    # overflow (IEEE 754 §7.4): magnitude rounded down -> Omega, up or to nearest -> inf
+    # (nearest reaches 2^(emax+1) exactly when |X| >= Format.rne_overflow_threshold)
+    ovf = np.inf if mag_up is None else np.where(mag_up, np.inf, g.omega)
+    out = np.where(over, ovf, out)
+    if g.ftz:
+        # flush-to-zero after rounding with an unbounded exponent: a non-zero result below
+        # 2^emin becomes a zero of its sign, or (directed flush) the least normal when the
+        # magnitude was rounded up (RTP of a positive, RTN of a negative); RNE: zero
+        small = rue < g.emin
+        if flush_directed and mag_up is not None:
+            fl = np.where(mag_up, g.min_normal, 0.0)
+        else:
+            fl = 0.0
+        out = np.where(small & ~over, fl, out)
+    else:
+        # below the least subnormal quantum Q: down -> 0, up -> Q, nearest -> Q iff |X| > Q/2
+        # (|X| = Q/2 exactly is a tie between 0 and Q, and 0 is even)
+        if mag_up is None:
+            above_half = (sh == 53) & (((m & FRAC) != 0) | sticky)
+            tv = np.where(above_half, g.q_min, 0.0)
+        else:
+            tv = np.where(mag_up, g.q_min, 0.0)
+        out = np.where(tiny, tv, out)
+    # the sign of the exact value; a result rounded to zero keeps it (IEEE 754 §6.3)
+    return np.where(neg, -out, out)
+
+
+def _frexp_abs(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    m, e = np.frexp(np.abs(x))
+    return m, e.astype(I64)
+
+
+def _general_convert(g: _Grid, x: np.ndarray, rnd: Round, fd: bool) -> np.ndarray:
+    x = np.asarray(x, F64)
+    out = x.copy()                          # NaN -> NaN, +-inf -> +-inf, +-0 -> +-0: exact
+    fin = np.isfinite(x) & (x != 0)
+    if fin.any():
+        v = x[fin]
+        S, k = _frexp_abs(v)
+        out[fin] = _round_general(g, np.signbit(v), S, np.zeros(v.shape, np.int8), k, rnd, fd)
+    return out
+
+
+def _two_sum(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """s = fl(a - b) and e with a - b = s + e exactly (Knuth), barring overflow."""
+    s = a - b
+    z = s - a
+    e = (a - (s - z)) - (b + z)
+    return s, e
+
+
+def _general_sub(g: _Grid, a: np.ndarray, b: np.ndarray, rnd: Round, fd: bool) -> np.ndarray:
+    a, b = np.broadcast_arrays(np.asarray(a, F64), np.asarray(b, F64))
+    with np.errstate(all="ignore"):
+        # inf - inf (same sign) is NaN (IEEE §7.2); inf - finite and finite - inf are exact
+        # infinities; NaN propagates: the binary64 difference gets all of these right.
+        out = a - b
+        fin = np.isfinite(a) & np.isfinite(b)
+        s, e = _two_sum(a, b)
+        # Exact zeros (IEEE §6.3): x - x = +0 in RNE/RTP, -0 in RTN; (-0) - (+0) = -0 and
+        # (+0) - (-0) = +0 in every direction. numpy's RNE difference has the RNE/RTP sign;
+        # under RTN the mirror -(b - a) has the RTN sign.
+        zero = fin & (s == 0)
+        if rnd is DOWN and zero.any():
+            out[zero] = -(b[zero] - a[zero])
+        nz = fin & (s != 0)
+        if nz.any():
+            av, bv = a[nz], b[nz]
+            sv, ev = s[nz], e[nz]
+            k = np.zeros(sv.shape, I64)
+            # overflow of fl(a - b) or of TwoSum's s - a (possible for M = 52 near DBL_MAX):
+            # redo on halves, exact since both operands are then >= 2^969
+            bad = ~np.isfinite(ev)
+            if bad.any():
+                sh_, eh_ = _two_sum(av[bad] * 0.5, bv[bad] * 0.5)
+                sv[bad], ev[bad], k[bad] = sh_, eh_, 1
+            neg = sv < 0
+            S, ks = _frexp_abs(sv)                   # s may be a binary64 subnormal: exact
+            r = np.where(ev == 0, 0, np.where((ev > 0) != neg, 1, -1)).astype(np.int8)
+            out[nz] = _round_general(g, neg, S, r, k + ks, rnd, fd)
+    return out
+
+
+_SPLIT = F64(2.0 ** 27 + 1)                  # Veltkamp's constant for binary64
+
+
+def _two_prod_mant(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """p = fl(x*y), e exact (Dekker), for x, y in [0.5, 1): nothing over- or underflows."""
+    p = x * y
+    c = _SPLIT * x
+    xh = c - (c - x)
+    xl = x - xh
+    c = _SPLIT * y
+    yh = c - (c - y)
+    yl = y - yh
+    e = ((xh * yh - p) + xh * yl + xl * yh) + xl * yl
+    return p, e
+
+
+def _general_mul(g: _Grid, a: np.ndarray, b: np.ndarray, rnd: Round, fd: bool,
+                 zero_times_inf: str) -> np.ndarray:
+    a, b = np.broadcast_arrays(np.asarray(a, F64), np.asarray(b, F64))
+    with np.errstate(all="ignore"):
+        # NaN propagates; 0 * inf is NaN (IEEE §7.2); inf * non-zero is inf and 0 * finite
+        # is 0, both with the xor of the signs: the binary64 product gets these right.
+        out = a * b
+        if zero_times_inf == "zero":
+            # the multiplier defines 0 * inf := 0, a zero with the xor of the signs (no flush)
+            zi = ((a == 0) & np.isinf(b)) | (np.isinf(a) & (b == 0))
+            if zi.any():
+                out[zi] = np.where(np.signbit(a[zi]) != np.signbit(b[zi]), -0.0, 0.0)
+        nz = np.isfinite(a) & np.isfinite(b) & (a != 0) & (b != 0)
+        if nz.any():
+            av, bv = a[nz], b[nz]
+            ma, ka = _frexp_abs(av)
+            mb, kb = _frexp_abs(bv)
+            p, e = _two_prod_mant(ma, mb)            # p in [0.25, 1)
+            S, kp = _frexp_abs(p)
+            r = np.sign(e).astype(np.int8)           # p > 0, so sign(e) is the sign of r
+            neg = np.signbit(av) != np.signbit(bv)
+            out[nz] = _round_general(g, neg, S, r, ka + kb + kp, rnd, fd)
+    return out
+
+
+# --- fast kernels: one constant sh -----------------------------------------------------------
+def _k_exact(g: _Grid, bs: np.ndarray, rnd: Round) -> np.ndarray:
+    """Round exact binary64 values (patterns ``bs``, signed) to the grid with step 2^sh.
+
+    Valid where the value and its rounding lie in binades with the same grid (checked by
+    the caller). The sign bit rides along: truncation of the pattern is rounding of the
+    magnitude toward zero; adding ``mask`` first rounds it away from zero.
+    """
+    if g.sh == 0:
+        return bs.copy()                            # M = 52: every binary64 in range is on it
+    if rnd is NEAREST:
+        t = np.right_shift(bs, g.sh)
+        np.bitwise_and(t, _ONE, out=t)              # the last kept bit (ties to even)
+        np.add(t, g.half_m1, out=t)
+        np.add(t, bs, out=t)
+    else:
+        t = np.right_shift(bs, 63)                  # -1 for negative, 0 for positive
+        np.bitwise_and(t, g.mask, out=t)            # mask for negative lanes
+        if rnd is UP:
+            np.bitwise_xor(t, g.mask, out=t)        # RTP: away from zero for positive lanes
+        np.add(t, bs, out=t)                        # RTN: away from zero for negative lanes
+    np.bitwise_and(t, g.notmask, out=t)
+    return t
+
+
+def _k_sticky(g: _Grid, bs: np.ndarray, e: np.ndarray, rnd: Round) -> np.ndarray:
+    """Round X = s + e (s = fl(X), patterns ``bs``; e exact) to the grid with step 2^sh.
+
+    RTP: for s >= 0 the magnitude goes up from m' = m + 0 with sticky [e > 0]
+    (``m + mask + [e > 0]``); for s < 0 it goes down from m' = m - [e > 0]. RTN is not
+    needed here: callers use RTN(x) = -RTP(-x). RNE: m' = m - [|X| < |s|] and the sticky
+    bit [e != 0] break the tie that the low bits of m alone cannot.
+    """
+    if rnd is UP:
+        pe = np.greater(e, 0.0)                     # e > 0 (false for +-0 and NaN)
+        neg = np.right_shift(bs, 63)                # -1 / 0
+        t = np.bitwise_and(neg, pe)                 # [e>0] on negative lanes
+        u = np.add(pe, g.mask, dtype=I64)           # mask + [e>0]
+        np.bitwise_and(u, np.invert(neg), out=u)    # ... on positive lanes
+        np.subtract(u, t, out=u)
+        np.add(u, bs, out=u)
+        np.bitwise_and(u, g.notmask, out=u)
+        return u
+    if rnd is NEAREST:
+        nz = np.not_equal(e, 0.0)                   # the sticky bit
+        t = np.bitwise_xor(e.view(I64), bs)
+        dec = np.less(t, 0)                         # sign(e) != sign(s) ...
+        np.logical_and(dec, nz, out=dec)            # ... and e != 0: |X| < |s|
+        mp = np.subtract(bs, dec, dtype=I64)        # m'
+        np.right_shift(mp, g.sh, out=t)
+        np.bitwise_and(t, _ONE, out=t)              # the last kept bit of m'
+        np.bitwise_or(t, nz, out=t)                 # odd | sticky
+        np.add(t, g.half_m1, out=t)
+        np.add(t, mp, out=t)
+        np.bitwise_and(t, g.notmask, out=t)
+        return t
+    raise ValueError("RTN is computed as -RTP(-x)")  # pragma: no cover - internal misuse
+
+
+def _fix(out: np.ndarray, hard: np.ndarray, fn, *arrays) -> np.ndarray:
+    """Recompute the lanes ``hard`` with the general path ``fn`` (if there are any)."""
+    if hard.any():
+        idx = np.flatnonzero(hard)
+        shape = out.shape
+        flat = out.reshape(-1)
+        flat[idx] = fn(*(np.broadcast_to(x, shape).reshape(-1)[idx] for x in arrays))
+    return out
+
+
+def _as_result(t: np.ndarray) -> np.ndarray:
+    return t.view(F64)
+
+
+class NumpyArith(Arith):
+    """The numpy backend: one call evaluates a whole array of tests, bit-exact with gmpy2.
+
+    Args:
+        fmt: the format. sem: the hardware semantics. inputs: the input format (inputs
+            are binary64 arrays; recorded as for the other backends).
+        paths: ``"auto"`` (fast paths where provably equal, else the general path) or
+            ``"general"`` (every lane through the general path; for tests).
+    """
+
+    EXACT = True
+    VECTORISED = True
+    SYMBOLIC = False
+    NAME = "numpy"
+
+    def __init__(self, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
+                 inputs: Format = FLOAT64, *, paths: str = "auto") -> None:
+        super().__init__(fmt, sem, inputs)
+        if paths not in ("auto", "general"):
+            raise InvalidParameter("paths", "auto or general", paths)
+        tune_allocator()
+        self._g = _grid(fmt)
+        self._general = paths == "general"
+        self._fd_cvt = fmt.ftz and sem.ftz_convert == "directed"
+        self._fd_ops = fmt.ftz and sem.ftz_ops == "directed"
+        self._zti = sem.zero_times_inf
+
+    # --- inputs -------------------------------------------------------------------------
+    def input(self, x: Any) -> NIn:
+        return NIn(np.asarray(x, dtype=F64))
+
+    def flag(self, p: Any) -> NBool:
+        return NBool(np.asarray(p, dtype=bool))
+
+    def to_numpy(self, b: NBool) -> np.ndarray:
+        """The decisions as a bool ndarray (0-d for a constant)."""
+        return np.asarray(b.a, dtype=bool)
+
+    # --- convert --------------------------------------------------------------------------
+    def convert(self, x: NIn, *, rnd: Round) -> NVal:
+        if not isinstance(x, NIn):
+            raise TypeError("convert() takes a raw input (ar.input(x)), not a format value")
+        key = (self.fmt, self._fd_cvt, rnd, self._general)
+        hit = x._cache.get(key)
+        if hit is None:
+            hit = x._cache[key] = self._convert(x, rnd)
+        return NVal(hit)
+
+    def _convert(self, x: NIn, rnd: Round) -> np.ndarray:
+        g, a = self._g, x.a
+        if self._general:
+            return _general_convert(g, a, rnd, self._fd_cvt)
+        if g.binary64:
+            return np.array(a, F64)                  # every binary64 is a value: exact
+        bs = np.ascontiguousarray(a).view(I64)
+        out = _as_result(_k_exact(g, bs, rnd))
+        if g.ieee64:
+            # one grid from 0 to inf in pattern space: only NaN needs care (a carry from
+            # an all-ones payload would reach the sign bit); NaN stays NaN
+            nan = np.isnan(a)
+            if nan.any():
+                out[nan] = np.nan
+            return out
+        hard = _outside(bs, g.range_exact)
+        return _fix(out, hard, lambda v: _general_convert(g, v, rnd, self._fd_cvt), a)
+
+    # --- sub --------------------------------------------------------------------------------
+    def sub(self, a: NVal, b: NVal, *, rnd: Round) -> NVal:
+        g, x, y = self._g, a.a, b.a
+        if self._general:
+            return NVal(_general_sub(g, x, y, rnd, self._fd_ops))
+        if rnd is DOWN:
+            # RTN(a - b) = -RTP(b - a): also the IEEE signs of exact zeros (x - x = -0 under
+            # RTN; (-0) - (+0) = -0), the FTZ flush (RTN of a tiny negative -> -2^emin) and
+            # overflow (RTN of a positive overflow -> +Omega) mirror those of RTP.
+            return NVal(np.negative(self._sub(y, x, UP)))
+        return NVal(self._sub(x, y, rnd))
+
+    def _sub(self, x: np.ndarray, y: np.ndarray, rnd: Round) -> np.ndarray:
+        g = self._g
+        with np.errstate(all="ignore"):
+            s, e = _two_sum(x, y)
+            if g.binary64 and rnd is NEAREST:
+                out = s                              # fl64 is the format's RNE, zeros too
+                hard = np.zeros(1, bool)
+            else:
+                bs = s.view(I64)
+                out = _as_result(_k_sticky(g, bs, e, rnd)) if g.sh or rnd is not NEAREST \
+                    else s
+                if g.ieee64:
+                    # the grid is uniform from 0 to inf (zeros and subnormals included; an
+                    # exact zero has e = 0 and keeps numpy's RNE/RTP sign); e is not finite
+                    # exactly when an operand is NaN/inf, fl(x - y) overflows, or TwoSum's
+                    # s - x overflows (M = 52 near DBL_MAX)
+                    hard = ~np.isfinite(e)
+                else:
+                    hard = _outside(bs, g.range_sticky)
+        return _fix(out, hard, lambda p, q: _general_sub(g, p, q, rnd, self._fd_ops), x, y)
+
+    # --- mul --------------------------------------------------------------------------------
+    def mul(self, a: NVal, b: NVal, *, rnd: Round) -> NVal:
+        g, x, y = self._g, a.a, b.a
+        if self._general:
+            return NVal(_general_mul(g, x, y, rnd, self._fd_ops, self._zti))
+        gen = lambda p, q: _general_mul(g, p, q, rnd, self._fd_ops, self._zti)  # noqa: E731
+        with np.errstate(all="ignore"):
+            s = np.multiply(x, y)
+            bs = s.view(I64)
+            if g.binary64 and rnd is NEAREST:
+                # fl64 is the format's RNE (gradual underflow, §7.4 overflow, signs); only
+                # 0 * inf may differ (zero_times_inf = zero), and it is NaN here
+                return NVal(_fix(s, np.isnan(s), gen, x, y) if self._zti == "zero" else s)
+            if g.exact_products:
+                # p <= 26: the product of two format values is exact in binary64 unless it
+                # under- or overflows binary64 (E = 10, 11), which the range excludes
+                out = _as_result(_k_exact(g, bs, rnd))
+                hard = _outside(bs, g.range_exact)
+            else:
+                # p >= 27: Dekker's TwoProduct with a bit-pattern split (hi keeps 26 bits,
+                # rounded; |lo| <= 2^26 units, so every partial product is exact)
+                e = _two_prod_split(x, y, s)
+                if rnd is DOWN:
+                    # RTN(X) = -RTP(-X): the sign of a product's zero is the xor either way
+                    out = _as_result(_k_sticky(g, np.negative(s).view(I64), np.negative(e), UP))
+                    np.negative(out, out=out)
+                else:
+                    out = _as_result(_k_sticky(g, bs, e, rnd)) if g.sh or rnd is not NEAREST \
+                        else s
+                if g.e11:
+                    # [2^-900, 2^1000) lies inside the normal range of E = 11 (both modes);
+                    # a split of an operand near DBL_MAX overflows and leaves e non-finite
+                    hard = _outside(bs, g.range_dekker11)
+                    hard |= ~np.isfinite(e)
+                else:
+                    hard = _outside(bs, g.range_sticky)
+        return NVal(_fix(out, hard, gen, x, y))
+
+    # --- the rest of the basis: one numpy call each ------------------------------------------
+    def neg(self, a: NVal) -> NVal:
+        return NVal(np.negative(a.a))                # flips the sign of zeros and NaN too
+
+    def lt(self, a: NVal, b: NVal) -> NBool:
+        return NBool(np.less(a.a, b.a))              # false with NaN; -0 < +0 is false
+
+    def le(self, a: NVal, b: NVal) -> NBool:
+        return NBool(np.less_equal(a.a, b.a))        # false with NaN; -0 <= +0 is true
+
+    def select(self, c: NBool, a: Any, b: Any) -> Any:
+        if not isinstance(c, NBool):
+            raise TypeError("select's condition must be a boolean of this backend")
+        if isinstance(a, NBool) and isinstance(b, NBool):
+            return NBool(_select_bool(c.a, a.a, b.a))
+        if not (isinstance(a, NVal) and isinstance(b, NVal)):
+            raise TypeError("select takes two values or two booleans of this backend")
+        return NVal(_blend(c.a, a.a, b.a))
+
+    def is_nan(self, a: NVal) -> NBool:
+        return NBool(np.isnan(a.a))
+
+    def is_inf(self, a: NVal) -> NBool:
+        return NBool(np.isinf(a.a))
+
+    def is_zero(self, a: NVal) -> NBool:
+        return NBool(np.equal(a.a, 0.0))             # true for -0 and +0
+
+    def sign_bit(self, a: NVal) -> NBool:
+        return NBool(np.signbit(a.a))                # the bit: -0 and negative NaN too
+
+    def and_(self, p: NBool, q: NBool) -> NBool:
+        return NBool(np.logical_and(p.a, q.a))
+
+    def or_(self, p: NBool, q: NBool) -> NBool:
+        return NBool(np.logical_or(p.a, q.a))
+
+    def not_(self, p: NBool) -> NBool:
+        return NBool(np.logical_not(p.a))
+
+    def const(self, value: float) -> NVal:
+        v = float(value)
+        if np.isfinite(v) and v != 0:
+            # representable: rounding it up and down (FTZ: flushing to zero) gives itself
+            x = np.array([v])
+            for r in (UP, DOWN):
+                if _general_convert(self._g, x, r, False)[0] != v:
+                    raise InvalidParameter("constant", f"a value of {self.fmt.name}", value)
+        return NVal(np.array(v, F64))                # +-0, +-inf, NaN: as given
+
+    def const_bool(self, value: bool) -> NBool:
+        return NBool(np.array(bool(value)))
+
+    # --- sugar overrides (speed only; tests compare each to Arith's definition) -------------
+    def max(self, a: NVal, b: NVal) -> NVal:
+        x, y = a.a, b.a
+        policy = self.sem.nan_minmax
+        if policy == "ternary":
+            return NVal(_blend(np.greater(x, y), x, y))      # a > b ? a : b (NaN: b)
+        # ignore: fmax returns the non-NaN operand; propagate: maximum returns NaN
+        out = (np.fmax if policy == "ignore" else np.maximum)(x, y)
+        return NVal(_zero_tie(out, x, y))
+
+    def min(self, a: NVal, b: NVal) -> NVal:
+        x, y = a.a, b.a
+        policy = self.sem.nan_minmax
+        if policy == "ternary":
+            return NVal(_blend(np.less(x, y), x, y))         # a < b ? a : b (NaN: b)
+        out = (np.fmin if policy == "ignore" else np.minimum)(x, y)
+        return NVal(_zero_tie(out, x, y))
+
+
+def _two_prod_split(x: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The exact error e = x*y - p of p = fl(x*y) (Dekker), splitting by bit patterns.
+
+    hi = the pattern rounded (ties away) to a multiple of 2^27 units: <= 26 significant
+    bits; lo = x - hi exact with |lo| <= 2^26 units. Valid when no partial product under-
+    or overflows (the caller's range check).
+    """
+    xh = np.add(x.view(I64), I64(1 << 26))
+    np.bitwise_and(xh, I64(~((1 << 27) - 1)), out=xh)
+    xh = xh.view(F64)
+    xl = np.subtract(x, xh)
+    yh = np.add(y.view(I64), I64(1 << 26))
+    np.bitwise_and(yh, I64(~((1 << 27) - 1)), out=yh)
+    yh = yh.view(F64)
+    yl = np.subtract(y, yh)
+    e = np.multiply(xh, yh)
+    np.subtract(e, p, out=e)
+    t = np.multiply(xh, yl)
+    np.add(e, t, out=e)
+    np.multiply(xl, yh, out=t)
+    np.add(e, t, out=e)
+    np.multiply(xl, yl, out=t)
+    np.add(e, t, out=e)
+    return e
+
+
+def _blend(c: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """x where c else y, bit for bit (NaN payloads, signed zeros), without branches.
+
+    np.where mispredicts on random masks (about 10x slower than one pass); the int64
+    blend y ^ ((x ^ y) & -c) costs four passes whatever the mask. Uniform masks (the
+    parallel flags, mostly all false) cost one any() or all().
+    """
+    if c.ndim == 0 or (x.ndim == 0 and y.ndim == 0):
+        return np.where(c, x, y)
+    if not c.any():
+        return y                                     # broadcasts like the full result
+    if c.all():
+        return x
+    m = c.astype(I64)
+    np.negative(m, out=m)
+    yi = y.view(I64)
+    t = np.bitwise_xor(x.view(I64), yi)
+    np.bitwise_and(t, m, out=t)
+    np.bitwise_xor(t, yi, out=t)
+    return t.view(F64)
+
+
+def _select_bool(c: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """p where c else q on bools, by logic (np.where mispredicts on random masks)."""
+    if c.ndim == 0:
+        return np.where(c, p, q)
+    return np.logical_or(np.logical_and(c, p), np.logical_and(np.logical_not(c), q))
+
+
+def _zero_tie(out: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """On -0 vs +0 Arith's min/max return the first operand; np.fmax/maximum may not."""
+    z = np.equal(out, 0.0)
+    if z.any():
+        shape = out.shape
+        xb, yb = np.broadcast_to(x, shape), np.broadcast_to(y, shape)
+        tie = z & np.equal(xb, 0.0) & np.equal(yb, 0.0)
+        if tie.any():
+            out = np.array(out, F64)                  # a fresh copy: operands stay intact
+            out[tie] = xb[tie]
+    return out
+
+
+__all__ = ["NBool", "NIn", "NVal", "NumpyArith", "tune_allocator"]

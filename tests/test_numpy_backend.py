@@ -1,0 +1,400 @@
+"""The numpy backend against the gmpy2 model (bit for bit), an exact-rational oracle and
+numpy's own correctly rounded casts; its sugar overrides against Arith's definitions;
+decide() against decide_scalar() for every built-in algorithm."""
+
+from __future__ import annotations
+
+import itertools
+import zlib
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from raabb import vectors as vectors_mod
+from raabb.algorithms import BUILTINS
+from raabb.arith import SUGAR, Arith, Round
+from raabb.backends.mpfr import MIn, MpfrArith, MVal, exact, to_float
+from raabb.backends.numpy import NBool, NIn, NumpyArith, NVal
+from raabb.errors import AlgorithmStyleError, InvalidParameter
+from raabb.formats import Format, Semantics
+from raabb.run import decide, decide_scalar
+from raabb.vectors import Vectors
+from tests import strategies as st
+from tests.oracle import round_exact
+
+SEED = 20261214
+PATHS = ("auto", "general")
+DEFAULT = Semantics()
+
+
+def rng_for(*key) -> np.random.Generator:
+    """One seeded generator per trial, from the test's own key."""
+    return np.random.default_rng([SEED, *(zlib.crc32(str(k).encode()) for k in key)])
+
+
+def fmt_id(fmt: Format) -> str:
+    return fmt.name
+
+
+# --- the gmpy2 model, one scalar at a time ---------------------------------------------------
+def mpfr_convert(fmt: Format, sem: Semantics, x: np.ndarray, rnd: Round) -> np.ndarray:
+    ar = MpfrArith(fmt, sem)
+    return np.array([to_float(ar.convert(MIn(v), rnd=rnd)) for v in x.tolist()])
+
+
+def mpfr_binop(fmt: Format, sem: Semantics, op: str, a: np.ndarray, b: np.ndarray,
+               rnd: Round) -> np.ndarray:
+    ar = MpfrArith(fmt, sem)
+    f = getattr(ar, op)
+    return np.array([to_float(f(MVal(exact(x)), MVal(exact(y)), rnd=rnd))
+                     for x, y in zip(a.tolist(), b.tolist())])
+
+
+def assert_same(got: np.ndarray, ref: np.ndarray, what: str, *operands: np.ndarray) -> None:
+    """Bit-for-bit equality (signed zeros told apart); any NaN matches any NaN."""
+    got = np.asarray(got, np.float64)
+    ref = np.asarray(ref, np.float64)
+    assert got.shape == ref.shape, what
+    ok = (got.view(np.uint64) == ref.view(np.uint64)) | (np.isnan(got) & np.isnan(ref))
+    if not ok.all():
+        bad = np.flatnonzero(~ok)[:5]
+        rows = ["  " + ", ".join(float(o[i]).hex() for o in operands)
+                + f" -> {float(got[i]).hex()}, expected {float(ref[i]).hex()}" for i in bad]
+        raise AssertionError(f"{what}: {int((~ok).sum())} of {ok.size} differ\n" + "\n".join(rows))
+
+
+def convert_sems(fmt: Format) -> list[Semantics]:
+    return [DEFAULT, Semantics(ftz_convert="directed")] if fmt.ftz else [DEFAULT]
+
+
+def sub_sems(fmt: Format) -> list[Semantics]:
+    return [DEFAULT, Semantics(ftz_ops="directed")] if fmt.ftz else [DEFAULT]
+
+
+def mul_sems(fmt: Format) -> list[Semantics]:
+    out = [DEFAULT, Semantics(zero_times_inf="zero")]
+    if fmt.ftz:
+        out += [Semantics(ftz_ops="directed"),
+                Semantics(zero_times_inf="zero", ftz_ops="directed")]
+    return out
+
+
+def check_convert(fmt: Format, x: np.ndarray) -> None:
+    for sem in convert_sems(fmt):
+        for rnd in Round:
+            ref = mpfr_convert(fmt, sem, x, rnd)
+            for paths in PATHS:
+                ar = NumpyArith(fmt, sem, paths=paths)
+                got = ar.convert(ar.input(x), rnd=rnd).a
+                assert_same(got, ref, f"convert {fmt} {sem} {rnd} {paths}", x)
+
+
+def check_binop(fmt: Format, op: str, a: np.ndarray, b: np.ndarray) -> None:
+    for sem in (sub_sems if op == "sub" else mul_sems)(fmt):
+        for rnd in Round:
+            ref = mpfr_binop(fmt, sem, op, a, b, rnd)
+            for paths in PATHS:
+                ar = NumpyArith(fmt, sem, paths=paths)
+                got = getattr(ar, op)(NVal(a), NVal(b), rnd=rnd).a
+                assert_same(got, ref, f"{op} {fmt} {sem} {rnd} {paths}", a, b)
+
+
+# --- random hard cases, many formats ------------------------------------------------------------
+@pytest.mark.parametrize("fmt", st.FORMATS, ids=fmt_id)
+def test_convert_matches_mpfr(fmt):
+    """convert() equals the gmpy2 model bit for bit on hard binary64 inputs, in every
+    direction, flush mode and path."""
+    check_convert(fmt, st.binary64_inputs(fmt, rng_for("convert", fmt), 900))
+
+
+@pytest.mark.parametrize("fmt", st.FORMATS, ids=fmt_id)
+def test_sub_matches_mpfr(fmt):
+    """sub() equals the gmpy2 model bit for bit on hard pairs of format values, in every
+    direction, flush mode and path."""
+    a, b = st.operand_pairs(fmt, rng_for("sub", fmt), 700)
+    check_binop(fmt, "sub", a, b)
+
+
+@pytest.mark.parametrize("fmt", st.FORMATS, ids=fmt_id)
+def test_mul_matches_mpfr(fmt):
+    """mul() equals the gmpy2 model bit for bit on hard pairs of format values, in every
+    direction, flush mode, 0*inf semantics and path."""
+    a, b = st.operand_pairs(fmt, rng_for("mul", fmt), 500)
+    check_binop(fmt, "mul", a, b)
+
+
+# --- exhaustive at tiny formats ------------------------------------------------------------------
+TINY = [Format(2, 1), Format(2, 1, "ftz"), Format(3, 1), Format(3, 1, "ftz"), Format(3, 2),
+        Format(3, 2, "ftz")]
+
+
+@pytest.mark.parametrize("fmt", TINY, ids=fmt_id)
+def test_exhaustive_sub_mul(fmt):
+    """For every pair of values of a tiny format (zeros, infinities, NaN included), sub
+    and mul equal the gmpy2 model in every direction and semantics."""
+    v = st.all_values(fmt)
+    a, b = (x.ravel() for x in np.meshgrid(v, v))
+    check_binop(fmt, "sub", a, b)
+    check_binop(fmt, "mul", a, b)
+
+
+@pytest.mark.parametrize("fmt", TINY + [Format(5, 2), Format(5, 3, "ftz")], ids=fmt_id)
+def test_exhaustive_convert(fmt):
+    """convert() equals the gmpy2 model on every binary64 with at most p + 3 significant
+    bits across the format's range and beyond, and on their binary64 neighbours."""
+    check_convert(fmt, st.dense_binary64(fmt, extra_bits=3))
+
+
+# --- fast path = general path on many more values -----------------------------------------------
+@pytest.mark.parametrize("fmt", st.FORMATS, ids=fmt_id)
+def test_fast_path_equals_general_path(fmt):
+    """On 20000 random hard inputs per operation, the fast paths give the general path's
+    bits (the general path itself is checked against gmpy2 above)."""
+    rng = rng_for("paths", fmt)
+    x = st.binary64_inputs(fmt, rng, 20000)
+    a, b = st.operand_pairs(fmt, rng, 20000)
+    sems = [DEFAULT, Semantics(zero_times_inf="zero", ftz_convert="directed", ftz_ops="directed")]
+    for sem, rnd in itertools.product(sems, Round):
+        fast, gen = NumpyArith(fmt, sem), NumpyArith(fmt, sem, paths="general")
+        assert_same(fast.convert(fast.input(x), rnd=rnd).a, gen.convert(gen.input(x), rnd=rnd).a,
+                    f"convert {fmt} {sem} {rnd}", x)
+        for op in ("sub", "mul"):
+            assert_same(getattr(fast, op)(NVal(a), NVal(b), rnd=rnd).a,
+                        getattr(gen, op)(NVal(a), NVal(b), rnd=rnd).a, f"{op} {fmt} {sem} {rnd}",
+                        a, b)
+
+
+# --- literal regression cases ---------------------------------------------------------------------
+DBL_MAX = float(np.finfo(float).max)
+REGRESSIONS = [
+    # TwoSum's s - a overflows although s = fl(a - b) is finite (binary64 format only)
+    ("sub", Format(11, 52), -(2.0 ** 1023 - 5 * 2.0 ** 970), -DBL_MAX),
+    ("sub", Format(11, 52), DBL_MAX, -(2.0 ** 1023 - 5 * 2.0 ** 970)),
+    # fl(a - b) overflows binary64: the direction decides between inf and Omega
+    ("sub", Format(11, 52), DBL_MAX, -DBL_MAX),
+    ("sub", Format(11, 20), -float(Format(11, 20).max_finite), float(Format(11, 20).max_finite)),
+    # a tie between the least subnormal Q (odd: the hidden bit) and 2Q, at sh = 52
+    ("mul", Format(3, 1), 1.5, -0.125),
+    ("mul", Format(2, 1), -1.5, 0.5),
+    # a product far below the least subnormal, and one a hair below Q/2
+    ("mul", Format(11, 52), 5e-324, 0.5),
+    ("mul", Format(11, 52), 5e-324, 0.5 + 2.0 ** -52),
+    ("mul", Format(11, 52), 2.0 ** -600, 2.0 ** -600),
+    # RTN of x - x is -0; (-0) - (+0) is -0 in every direction
+    ("sub", Format(8, 7), 1.5, 1.5),
+    ("sub", Format(8, 7), -0.0, 0.0),
+    ("sub", Format(11, 52), 0.0, -0.0),
+]
+
+
+@pytest.mark.parametrize("op,fmt,x,y", REGRESSIONS)
+def test_regressions(op, fmt, x, y):
+    """Literal cases that broke (or could break) an implementation equal the gmpy2 model."""
+    check_binop(fmt, op, np.array([x]), np.array([y]))
+
+
+def test_convert_nan_payloads():
+    """NaN inputs with any payload (all-ones too: a carry could reach the sign bit) stay
+    NaN in every direction."""
+    x = np.array([0x7FFFFFFFFFFFFFFF, 0xFFFFFFFFFFFFFFFF, 0x7FF0000000000001,
+                  0x7FF8000000000000], dtype=np.uint64).view(np.float64)
+    for fmt in (Format(11, 4), Format(8, 10), Format(11, 23, "ftz")):
+        check_convert(fmt, x)
+
+
+# --- an independent oracle: exact rationals ---------------------------------------------------------
+ORACLE_FORMATS = [Format(2, 1), Format(3, 2, "ftz"), Format(5, 10), Format(8, 23, "ftz"),
+                  Format(10, 27), Format(11, 7), Format(11, 52), Format(11, 51, "ftz")]
+_ROUND = {Round.NEAREST: "rne", Round.UP: "rtp", Round.DOWN: "rtn"}
+
+
+@pytest.mark.parametrize("fmt", ORACLE_FORMATS, ids=fmt_id)
+def test_matches_exact_rational_oracle(fmt):
+    """On finite operands, convert/sub/mul equal tests/oracle.round_exact applied to the
+    exact rational result (IEEE signs of exact zeros, both flush modes)."""
+    rng = rng_for("oracle", fmt)
+    x = st.binary64_inputs(fmt, rng, 300)
+    x = x[np.isfinite(x)]
+    a, b = st.operand_pairs(fmt, rng, 300)
+    fin = np.isfinite(a) & np.isfinite(b)
+    a, b = a[fin], b[fin]
+    for flush in ("zero", "directed") if fmt.ftz else ("zero",):
+        sem = Semantics(ftz_convert=flush, ftz_ops=flush)
+        ar = NumpyArith(fmt, sem)
+        for rnd, name in _ROUND.items():
+            got = ar.convert(ar.input(x), rnd=rnd).a
+            ref = [round_exact(Fraction(v), fmt, name, zero_sign=bool(np.signbit(v)), flush=flush)
+                   for v in x.tolist()]
+            assert_same(got, np.array(ref), f"convert {fmt} {flush} {rnd}", x)
+            got = ar.sub(NVal(a), NVal(b), rnd=rnd).a
+            # IEEE §6.3: an exact zero difference is -0 only for (-0) - (+0), or under RTN
+            # (except (+0) - (-0))
+            zs = [(np.signbit(p) and not np.signbit(q)) if rnd is not Round.DOWN
+                  else not (p == 0 and q == 0 and not np.signbit(p) and np.signbit(q))
+                  for p, q in zip(a.tolist(), b.tolist())]
+            ref = [round_exact(Fraction(p) - Fraction(q), fmt, name, zero_sign=bool(z), flush=flush)
+                   for p, q, z in zip(a.tolist(), b.tolist(), zs)]
+            assert_same(got, np.array(ref), f"sub {fmt} {flush} {rnd}", a, b)
+            got = ar.mul(NVal(a), NVal(b), rnd=rnd).a
+            ref = [round_exact(Fraction(p) * Fraction(q), fmt, name,
+                               zero_sign=bool(np.signbit(p) != np.signbit(q)), flush=flush)
+                   for p, q in zip(a.tolist(), b.tolist())]
+            assert_same(got, np.array(ref), f"mul {fmt} {flush} {rnd}", a, b)
+
+
+@pytest.mark.parametrize("fmt,dtype", [(Format(5, 10), np.float16), (Format(8, 23), np.float32)],
+                         ids=["E5M10-float16", "E8M23-float32"])
+def test_nearest_convert_equals_numpy_cast(fmt, dtype):
+    """Round-to-nearest convert equals numpy's correctly rounded cast to float16/float32
+    on 300000 values (grid points, ties, neighbours, overflow, subnormals)."""
+    rng = rng_for("cast", fmt)
+    x = np.concatenate([st.binary64_inputs(fmt, rng, 100000) for _ in range(3)])
+    with np.errstate(over="ignore"):
+        ref = x.astype(dtype).astype(np.float64)
+    ar = NumpyArith(fmt)
+    assert_same(ar.convert(ar.input(x), rnd=Round.NEAREST).a, ref, f"convert {fmt}", x)
+
+
+# --- algorithms: decide() = decide_scalar() ------------------------------------------------------
+ALGO_CONFIGS = [
+    (Format(11, 52), DEFAULT),
+    (Format(11, 4), Semantics(nan_minmax="ternary", zero_times_inf="zero")),
+    (Format(8, 23, "ftz"), DEFAULT),
+    (Format(8, 7), Semantics(nan_minmax="propagate")),
+    (Format(5, 10), DEFAULT),
+    (Format(5, 3, "ftz"), Semantics(ftz_convert="directed", ftz_ops="directed")),
+    (Format(3, 1), Semantics(nan_minmax="propagate", zero_times_inf="zero")),
+    (Format(10, 30), Semantics(nan_minmax="ternary")),
+]
+
+
+@pytest.fixture(scope="module")
+def hard_workload() -> Vectors:
+    return vectors_mod.generate("hard", 4000, seed=7)
+
+
+@pytest.mark.parametrize("fmt,sem", ALGO_CONFIGS, ids=lambda c: str(c) if isinstance(c, Format)
+                         else "-".join(v for v in c.as_dict().values()))
+@pytest.mark.parametrize("name", list(BUILTINS))
+def test_decide_equals_decide_scalar(name, fmt, sem, hard_workload):
+    """decide() (numpy, vectorised) equals decide_scalar() (gmpy2) on every vector of a
+    seeded mix: uniform, adversarial for the format, and the `hard` workload."""
+    rng = rng_for("decide", name, fmt, sem)
+    hard = hard_workload[rng.choice(len(hard_workload), 60, replace=False)]
+    v = Vectors.concat([st.uniform_vectors(rng, 30), st.adversarial_vectors(fmt, rng, 80), hard])
+    alg = BUILTINS[name]
+    got = decide(alg, fmt, v, sem)
+    ref = np.array([decide_scalar(alg, fmt, v, i, sem)[0] for i in range(len(v))])
+    bad = np.flatnonzero(got != ref)
+    assert bad.size == 0, f"{name} {fmt} {sem}: rows {bad[:5].tolist()} differ, e.g. " \
+        f"{v.row_hex(int(bad[0])) if bad.size else ''}"
+
+
+# --- sugar overrides against Arith's definitions ------------------------------------------------
+OVERRIDES = [n for n in SUGAR if getattr(NumpyArith, n) is not getattr(Arith, n)]
+SUGAR_VALUES = np.array([0.0, -0.0, 1.0, -1.0, 2.5, -2.5, np.inf, -np.inf, np.nan, -np.nan])
+
+
+def test_overrides_are_listed():
+    """The backend overrides min and max (the fold's hot path) and nothing unexpected."""
+    assert set(OVERRIDES) <= {"min", "max", "gt", "ge", "eq", "abs", "is_finite", "add"}
+    assert {"min", "max"} <= set(OVERRIDES)
+
+
+@pytest.mark.parametrize("policy", Semantics.CHOICES["nan_minmax"])
+@pytest.mark.parametrize("name", OVERRIDES)
+def test_sugar_override_equals_definition(name, policy):
+    """Each overridden sugar method gives the bits of Arith's definition (zeros, NaN,
+    infinities; arrays long enough for SIMD loops; 0-d constants on either side)."""
+    ar = NumpyArith(Format(11, 52), Semantics(nan_minmax=policy))
+    a, b = (x.ravel() for x in np.meshgrid(SUGAR_VALUES, SUGAR_VALUES))
+    a, b = np.tile(a, 20), np.tile(b, 20)
+    cases = [(a, b), (b, a), (np.array(-np.inf), a), (a, np.array(np.inf)),
+             (np.array(0.0), np.array(-0.0))]
+    for x, y in cases:
+        if name in ("add",):
+            args, kw = (NVal(x), NVal(y)), {"rnd": Round.UP}
+        elif name in ("abs", "is_finite"):
+            args, kw = (NVal(x),), {}
+        else:
+            args, kw = (NVal(x), NVal(y)), {}
+        got = getattr(ar, name)(*args, **kw)
+        ref = getattr(Arith, name)(ar, *args, **kw)
+        if isinstance(ref, NBool):
+            assert np.array_equal(got.a, ref.a), name
+        else:
+            assert_same(np.broadcast_to(got.a, np.broadcast(x, y).shape),
+                        np.broadcast_to(ref.a, np.broadcast(x, y).shape), f"{name} {policy}", x, y)
+
+
+def test_select_blend_is_bit_exact():
+    """select() returns the chosen operand's bits (NaN payloads, signed zeros) for random,
+    all-false, all-true and 0-d conditions, and for booleans."""
+    ar = NumpyArith(Format(8, 7))
+    rng = rng_for("select")
+    x = rng.standard_normal(1000)
+    x[::7] = -0.0
+    y = np.full(1000, np.nan)
+    y[::3] = 0.0
+    for c in (rng.random(1000) < 0.5, np.zeros(1000, bool), np.ones(1000, bool),
+              np.array(True), np.array(False)):
+        got = ar.select(NBool(c), NVal(x), NVal(y)).a
+        ref = np.where(c, x, y)
+        assert np.array_equal(np.broadcast_to(got, ref.shape).view(np.uint64),
+                              ref.view(np.uint64))
+        got_b = ar.select(NBool(c), NBool(x > 0), NBool(y == 0)).a
+        assert np.array_equal(np.broadcast_to(got_b, ref.shape), np.where(c, x > 0, y == 0))
+    got = ar.select(NBool(rng.random(1000) < 0.5), ar.const(-np.inf), NVal(x)).a
+    assert got.shape == (1000,)
+
+
+# --- constants, discipline, plumbing ---------------------------------------------------------------
+@pytest.mark.parametrize("fmt", [Format(5, 10), Format(5, 10, "ftz"), Format(11, 52), Format(2, 1)],
+                         ids=fmt_id)
+def test_const_accepts_what_mpfr_accepts(fmt):
+    """const() accepts exactly the values gmpy2's const() accepts (representable values,
+    +-0, +-inf, NaN) and raises InvalidParameter for the rest."""
+    rng = rng_for("const", fmt)
+    vals = np.concatenate([st.binary64_inputs(fmt, rng, 300), st.format_values(fmt, rng, 100)])
+    nar, mar = NumpyArith(fmt), MpfrArith(fmt)
+    for v in vals.tolist():
+        try:
+            ref = to_float(mar.const(v))
+        except InvalidParameter:
+            with pytest.raises(InvalidParameter):
+                nar.const(v)
+            continue
+        assert_same(np.array([nar.const(v).a]), np.array([ref]), f"const {fmt}", np.array([v]))
+
+
+def test_values_refuse_python_truth_and_operators():
+    """bool() of an NVal, NBool or NIn raises AlgorithmStyleError, as do operators."""
+    ar = NumpyArith(Format(8, 7))
+    v = ar.convert(ar.input(np.array([1.0, 2.0])), rnd=Round.UP)
+    for obj in (v, ar.lt(v, v), ar.input(np.array([1.0]))):
+        with pytest.raises(AlgorithmStyleError):
+            bool(obj)
+    with pytest.raises(AlgorithmStyleError):
+        v - v  # noqa: B018
+    with pytest.raises(AlgorithmStyleError):
+        v < v  # noqa: B018
+
+
+def test_capabilities_and_contract():
+    """The class declares its capabilities; convert takes only raw inputs; to_numpy gives
+    a bool array; conversions of one input are cached per direction."""
+    assert (NumpyArith.EXACT, NumpyArith.VECTORISED, NumpyArith.SYMBOLIC, NumpyArith.NAME) == \
+        (True, True, False, "numpy")
+    ar = NumpyArith(Format(5, 3))
+    x = ar.input(np.array([0.3, -0.3]))
+    assert isinstance(x, NIn)
+    up, down = ar.convert(x, rnd=Round.UP), ar.convert(x, rnd=Round.DOWN)
+    assert np.array_equal(up.a, [0.3125, -0.28125]) and np.array_equal(down.a, [0.28125, -0.3125])
+    assert ar.convert(x, rnd=Round.UP).a is up.a
+    with pytest.raises(TypeError):
+        ar.convert(up, rnd=Round.UP)
+    b = ar.to_numpy(ar.lt(down, up))
+    assert b.dtype == bool and b.tolist() == [True, True]
+    with pytest.raises(InvalidParameter):
+        NumpyArith(Format(5, 3), paths="fast")
