@@ -133,9 +133,11 @@ def operand_pairs(fmt: Format, rng: np.random.Generator, n: int
                   ) -> tuple[np.ndarray, np.ndarray]:
     """(a, b) pairs of format values for sub and mul that favour hard results: random
     pairs; a - a and a + (-a); neighbours (a, a +- ulp); a tiny b against a large a
-    (ties and sticky bits of a - b); products near Omega, at the RNE threshold and far
-    below the least subnormal; specials against everything."""
-    k = n // 8
+    (ties and sticky bits of a - b, also far below a binary64 ulp of a); products near
+    Omega, at the RNE threshold, a hair off powers of two (2^emin above all), within a few
+    units of a grid point or a midpoint of the format, and far below the least
+    subnormal; specials against everything."""
+    k = n // 10
     a = format_values(fmt, rng, n)
     b = format_values(fmt, rng, n)
     # a - a, a - (-a)
@@ -180,8 +182,43 @@ def operand_pairs(fmt: Format, rng: np.random.Generator, n: int
     with np.errstate(over="ignore"):
         a[s] = np.ldexp(near1[0], ea) * _signs(rng, k)
         b[s] = np.ldexp(near1[1], eb) * _signs(rng, k)
+    # sub: a midpoint or grid point of the format minus a b that binary64 cannot hold in
+    # full: b = half an ulp of a times (1 +- 2^-M), or b far below a binary64 ulp of a
+    s = slice(7 * k, 8 * k)
+    ea = np.frexp(np.abs(a[s]))[1] - 1
+    jb = rng.integers(0, 12, k)
+    mant = np.where(rng.random(k) < 0.5, rng.choice([1 - 2.0 ** -(M + 1), 1 + 2.0 ** -M], k), 1.0)
+    eb = np.where(mant != 1.0, ea - M - 1, ea - 53 - jb)
+    with np.errstate(all="ignore"):
+        b[s] = np.where(np.isfinite(a[s]) & (a[s] != 0),
+                        np.ldexp(mant, eb.astype(np.int64)) * _signs(rng, k), b[s])
+    # mul: products whose exact value lies within a few units (of 2^-2p relative) of a
+    # grid point or a midpoint of the format: B = A^-1 L mod 2^p for odd A and small L
+    # (or L near 2^(p-1)), so binary64's fl(a*b) sits on the point and e is tiny
+    s = slice(8 * k, 9 * k)
+    a[s], b[s] = _near_points(fmt, rng, k)
     ok = _is_value(fmt, a) & _is_value(fmt, b)
     return a[ok], b[ok]
+
+
+def _near_points(fmt: Format, rng: np.random.Generator, k: int) -> tuple[np.ndarray, np.ndarray]:
+    p = fmt.precision
+    mod = 1 << p
+    half = 1 << (p - 1)
+    xs, ys = [], []
+    for _ in range(k):
+        A = int(rng.integers(1 << (p - 1), mod)) | 1
+        L = int(rng.choice([1, -1, 2, -2, 3, half, half + 1, half - 1, half // 2 + 1, 0]))
+        B = (pow(A, -1, mod) * L) % mod or 1
+        # the product A*B*2^(ka+kb) lands near 2^t, t over the normal range and below
+        t = int(rng.integers(fmt.emin - 2, fmt.emax + 1))
+        top = (A * B).bit_length() - 1
+        ka = int(rng.integers(fmt.emin, fmt.emax + 1)) - (p - 1)
+        kb = t - top - ka
+        xs.append(float(np.ldexp(float(A), ka)))
+        ys.append(float(np.ldexp(float(B), kb)) if -1074 <= kb + B.bit_length() < 1024 else 1.0)
+    sa, sb = _signs(rng, k), _signs(rng, k)
+    return np.array(xs) * sa, np.array(ys) * sb
 
 
 def _is_value(fmt: Format, v: np.ndarray) -> np.ndarray:

@@ -105,14 +105,14 @@ def check_binop(fmt: Format, op: str, a: np.ndarray, b: np.ndarray) -> None:
 def test_convert_matches_mpfr(fmt):
     """convert() equals the gmpy2 model bit for bit on hard binary64 inputs, in every
     direction, flush mode and path."""
-    check_convert(fmt, st.binary64_inputs(fmt, rng_for("convert", fmt), 900))
+    check_convert(fmt, st.binary64_inputs(fmt, rng_for("convert", fmt), 3000))
 
 
 @pytest.mark.parametrize("fmt", st.FORMATS, ids=fmt_id)
 def test_sub_matches_mpfr(fmt):
     """sub() equals the gmpy2 model bit for bit on hard pairs of format values, in every
     direction, flush mode and path."""
-    a, b = st.operand_pairs(fmt, rng_for("sub", fmt), 700)
+    a, b = st.operand_pairs(fmt, rng_for("sub", fmt), 3000)
     check_binop(fmt, "sub", a, b)
 
 
@@ -120,7 +120,7 @@ def test_sub_matches_mpfr(fmt):
 def test_mul_matches_mpfr(fmt):
     """mul() equals the gmpy2 model bit for bit on hard pairs of format values, in every
     direction, flush mode, 0*inf semantics and path."""
-    a, b = st.operand_pairs(fmt, rng_for("mul", fmt), 500)
+    a, b = st.operand_pairs(fmt, rng_for("mul", fmt), 2000)
     check_binop(fmt, "mul", a, b)
 
 
@@ -170,6 +170,9 @@ DBL_MAX = float(np.finfo(float).max)
 REGRESSIONS = [
     # TwoSum's s - a overflows although s = fl(a - b) is finite (binary64 format only)
     ("sub", Format(11, 52), -(2.0 ** 1023 - 5 * 2.0 ** 970), -DBL_MAX),
+    ("sub", Format(11, 52), 2.0 ** 1023 - 5 * 2.0 ** 970, DBL_MAX),
+    ("sub", Format(11, 52), DBL_MAX, 2.0 ** 1023 - 5 * 2.0 ** 970),
+    ("sub", Format(11, 52), -DBL_MAX, -(2.0 ** 1023 - 5 * 2.0 ** 970)),
     ("sub", Format(11, 52), DBL_MAX, -(2.0 ** 1023 - 5 * 2.0 ** 970)),
     # fl(a - b) overflows binary64: the direction decides between inf and Omega
     ("sub", Format(11, 52), DBL_MAX, -DBL_MAX),
@@ -282,7 +285,7 @@ def test_decide_equals_decide_scalar(name, fmt, sem, hard_workload):
     seeded mix: uniform, adversarial for the format, and the `hard` workload."""
     rng = rng_for("decide", name, fmt, sem)
     hard = hard_workload[rng.choice(len(hard_workload), 60, replace=False)]
-    v = Vectors.concat([st.uniform_vectors(rng, 30), st.adversarial_vectors(fmt, rng, 80), hard])
+    v = Vectors.concat([st.uniform_vectors(rng, 40), st.adversarial_vectors(fmt, rng, 160), hard])
     alg = BUILTINS[name]
     got = decide(alg, fmt, v, sem)
     ref = np.array([decide_scalar(alg, fmt, v, i, sem)[0] for i in range(len(v))])
@@ -347,6 +350,44 @@ def test_select_blend_is_bit_exact():
         assert np.array_equal(np.broadcast_to(got_b, ref.shape), np.where(c, x > 0, y == 0))
     got = ar.select(NBool(rng.random(1000) < 0.5), ar.const(-np.inf), NVal(x)).a
     assert got.shape == (1000,)
+
+
+@pytest.mark.parametrize("fmt", [Format(3, 1), Format(11, 52, "ftz")], ids=fmt_id)
+def test_predicates_and_comparisons_match_mpfr(fmt):
+    """lt, le, neg and the special-value predicates equal the gmpy2 model on every pair
+    of special and landmark values (NaN compares false, -0 == +0, sign bits as stored)."""
+    v = np.concatenate([st.SPECIALS, [-np.nan], st.boundary_values(fmt),
+                        -st.boundary_values(fmt)])
+    a, b = (x.ravel() for x in np.meshgrid(v, v))
+    nar, mar = NumpyArith(fmt), MpfrArith(fmt)
+    for op in ("lt", "le"):
+        got = getattr(nar, op)(NVal(a), NVal(b)).a
+        ref = [getattr(mar, op)(MVal(exact(x)), MVal(exact(y))).b for x, y in zip(a, b)]
+        assert got.tolist() == ref, op
+    for op in ("is_nan", "is_inf", "is_zero", "sign_bit"):
+        got = getattr(nar, op)(NVal(v)).a
+        ref = [getattr(mar, op)(MVal(exact(x))).b for x in v]
+        if op == "sign_bit":
+            # the sign of a NaN is outside the contract (gmpy2's is arbitrary, see below)
+            got, ref = got[~np.isnan(v)], np.array(ref)[~np.isnan(v)]
+        assert got.tolist() == list(ref), op
+    assert_same(nar.neg(NVal(v)).a, np.array([to_float(mar.neg(MVal(exact(x)))) for x in v]),
+                "neg", v)
+
+
+@pytest.mark.xfail(strict=True, reason="gmpy2 model: const(nan)/const(-nan) take an arbitrary "
+                   "sign bit (gmpy2.nan() leaves MPFR's NaN sign unset), so sign_bit of a NaN "
+                   "constant does not hold 'as the bits say' (raabb/arith.py); no verdict of a "
+                   "built-in algorithm depends on it")
+def test_mpfr_nan_constant_keeps_its_sign():
+    """MpfrArith.const(-nan) has its sign bit set and const(nan) has it clear, whatever
+    values were made before (the numpy backend keeps the given bits)."""
+    mar = MpfrArith(Format(8, 7))
+    seen = []
+    for i in range(200):
+        exact([-0.0, 1.0, -3.0, np.inf, -np.inf][i % 5])   # recycle gmpy2's objects
+        seen.append((mar.sign_bit(mar.const(-np.nan)).b, mar.sign_bit(mar.const(np.nan)).b))
+    assert set(seen) == {(True, False)}
 
 
 # --- constants, discipline, plumbing ---------------------------------------------------------------
