@@ -34,6 +34,9 @@ def handle_errors(fn: Callable) -> Callable:
         except Cancelled as e:
             click.echo(f"Cancelled: {e}", err=True)
             sys.exit(130)
+        except KeyboardInterrupt:
+            click.echo("Interrupted.", err=True)
+            sys.exit(130)
         except RaabbError as e:
             # SolverError and other non-input errors: loud, never a verdict
             click.echo(f"Error: {e}", err=True)

@@ -1,0 +1,164 @@
+"""``raabb prove``: the no-false-miss theorem per format, or a replayed counterexample.
+
+Exit codes: 0 proved (every format asked), 1 a counterexample (for any format), 3 unknown
+or timeout (for any format, and no counterexample), 2 usage error, 4 solver error.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+
+from cli.common import exp_list, handle_errors, mant_list, semantics_from, semantics_options
+from raabb import algorithms
+from raabb.formats import FLOAT64, Format, parse_input_format
+
+
+def _bar(total: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="query", leave=False, file=sys.stderr)
+
+
+def _fmt_float(x: float) -> str:
+    return f"{x!r} ({float(x).hex()})"
+
+
+def render_verdict(v, *, trace_lines: int | None = None) -> str:
+    """The text a user (or the service's client) prints for one verdict."""
+    out = []
+    inp = "float64" if v.inputs == FLOAT64 else v.inputs.name
+    out.append(f"raabb prove: {v.algorithm} at {v.fmt.name} ({v.fmt.describe()}), inputs {inp}")
+    out.append("semantics: " + "; ".join(v.sem.describe(v.fmt)))
+    head = {"proved": "PROVED", "counterexample": "COUNTEREXAMPLE", "unknown": "UNKNOWN"}[v.verdict]
+    extra = f"; contract: {v.contract}" if v.contract else ""
+    cached = ", cached" if v.cached else ""
+    out.append(f"verdict: {head} in {v.seconds:.2f} s ({_solver()}{extra}{cached})")
+    if v.reason:
+        out.append(f"reason: {v.reason}")
+    out.append(f"route: {v.route}")
+    out.append("lemmas:")
+    groups: dict[str, list] = {}
+    for lm in v.lemmas:
+        groups.setdefault(lm.lemma, []).append(lm)
+    for name, items in groups.items():
+        statuses = sorted({i.status for i in items})
+        secs = sum(i.seconds for i in items)
+        kind = items[0].kind
+        n = len(items)
+        status = "/".join({"proved": "proved", "violated": "violated",
+                           "unknown": "unknown"}[s] for s in statuses)
+        cases = f"{n} cases" if n > 1 else ""
+        bad = [i.case for i in items if i.status != "proved" and i.case != "-"]
+        more = f" (not proved: {', '.join(bad)})" if bad else ""
+        note = ""
+        if kind == "bit-precise":
+            note = {"proved": "bit-precise cross-check: unsat",
+                    "violated": "bit-precise cross-check: reachable (witness used)",
+                    "unknown": "bit-precise cross-check: not finished in its time box"}[items[0].status]
+        out.append(f"  {name:18s} {status:9s} {cases:8s} {secs:7.2f} s  {note}{more}")
+    cx = v.counterexample
+    if cx is not None:
+        out.append(f"counterexample (found by {cx.found_by}; replayed: exact reference HIT, "
+                   "gmpy2 model MISS):")
+        r = cx.vectors.row(0)
+        out.append(f"  {'axis':4s} {'origin':34s} {'inv_dir':34s} {'box_min':34s} "
+                   f"{'box_max':34s} parallel")
+        for i, ax in enumerate("xyz"):
+            out.append(f"  {ax:4s} {_fmt_float(r['origin'][i]):34s} {_fmt_float(r['inv_dir'][i]):34s} "
+                       f"{_fmt_float(r['box_min'][i]):34s} {_fmt_float(r['box_max'][i]):34s} "
+                       f"{r['parallel'][i]}")
+        lines = cx.trace if trace_lines is None else cx.trace[:trace_lines]
+        out.append("  intermediates at the format (gmpy2 model, in evaluation order):")
+        for op, text in lines:
+            out.append(f"    {op:14s} {text}")
+        if trace_lines is not None and len(cx.trace) > trace_lines:
+            out.append(f"    ... {len(cx.trace) - trace_lines} more (--json has them all)")
+    return "\n".join(out)
+
+
+def _solver() -> str:
+    from proofs.prover import solver_version
+
+    return solver_version()
+
+
+@click.command("prove")
+@click.option("--mant", "mant", required=True,
+              help="Fraction bits M (FloPoCo's wF), 1..52; a list or range proves each.")
+@click.option("--exp", "exp", default="11", show_default=True, help="Exponent bits E, 2..11.")
+@click.option("--subnormals", type=click.Choice(["ieee", "ftz"]), default="ieee", show_default=True)
+@click.option("--algorithm", "algorithm", default="interval", show_default=True,
+              help="A built-in (raabb algorithms) or path/to/file.py:function.")
+@click.option("--inputs", "inputs", default="float64", show_default=True,
+              help="Input format of the theorem: float64, float32, float16, bfloat16 or E,M.")
+@semantics_options
+@click.option("--timeout", type=float, default=120.0, show_default=True,
+              help="Seconds for each format's proof (queries, cross-checks and search).")
+@click.option("--jobs", type=int, default=2, show_default=True, help="Queries solved in parallel.")
+@click.option("--crosscheck", type=float, default=2.0, show_default=True,
+              help="Time box (s) of each bit-precise special-value cross-check; 0: none.")
+@click.option("--search", "search_budget", type=float, default=20.0, show_default=True,
+              help="Seconds of counterexample search after a lemma fails over the reals.")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON (schema raabb.prove/1).")
+@click.option("--export-smt2", type=click.Path(file_okay=False), default=None,
+              help="Write every query to this directory (SMT-LIB 2).")
+@click.option("--no-cache", is_flag=True, help="Do not read or write the proof cache.")
+@click.option("--table", is_flag=True,
+              help="One line per format: verdict and proof time (with --json, a list).")
+@handle_errors
+def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosscheck,
+              search_budget, as_json, export_smt2, no_cache, table, **kw):
+    """Prove that ALGORITHM never falsely misses at each format, or show a counterexample.
+
+    Theorem: for every input vector of the input format (finite; box min <= max; a
+    non-parallel axis has a non-zero inverse direction; parallel axes flagged, their
+    inverse direction arbitrary), exact HIT implies the algorithm's HIT at the format.
+    """
+    from proofs.prover import prove
+
+    sem = semantics_from(kw)
+    alg = algorithms.get(algorithm)
+    inp = parse_input_format(inputs)
+    fmts = [Format(e, m, subnormals) for e in exp_list(exp) for m in mant_list(mant)]
+    verdicts = []
+    tty = sys.stderr.isatty() and not as_json
+    for fmt in fmts:
+        bar = _bar(1, tty)
+
+        def progress(done: int, total: int, bar=bar) -> None:
+            if bar is not None:
+                bar.total = total
+                bar.n = done
+                bar.set_description(fmt.name)
+                bar.refresh()
+
+        try:
+            v = prove(alg, fmt, sem, inp, timeout=timeout, jobs=jobs, crosscheck=crosscheck,
+                      search_budget=search_budget, export_smt2=export_smt2,
+                      use_cache=not no_cache, on_progress=progress)
+        finally:
+            if bar is not None:
+                bar.close()
+        verdicts.append(v)
+        if not as_json:
+            if table:
+                click.echo(f"{v.algorithm:20s} {fmt.name:12s} {v.verdict:15s} {v.seconds:8.2f} s"
+                           + (" cached" if v.cached else ""))
+            else:
+                click.echo(render_verdict(v))
+                if len(fmts) > 1:
+                    click.echo("")
+    if as_json:
+        docs = [v.as_dict() for v in verdicts]
+        click.echo(json.dumps(docs[0] if len(docs) == 1 and not table else docs, indent=2))
+    codes = {v.exit_code for v in verdicts}
+    sys.exit(1 if 1 in codes else 3 if 3 in codes else 0)
+
+
+def register(main: click.Group) -> None:
+    main.add_command(prove_cmd)
