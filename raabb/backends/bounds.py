@@ -24,11 +24,16 @@ Why the rules are sound, for F_M = F(E, M, subnormals) and M >= M0:
   (RTP of a tiny positive gives +0): there the bound is two-sided.
 
 The bounds' own binary64 arithmetic is not exact: an endpoint is used as it stands only
-when it is provably exact (a TwoSum / Dekker residual of zero, checked only where it
-matters: on endpoints that are values of F_M0); every other endpoint is widened by
-:data:`SLACK` * |x| + :data:`SLACK_ABS` beyond the rounding error, which covers its own
-half-ulp and the roundings of the widening. This is a containment bound, not a bit-exact
-result, so the house rule "no widening where bit-exactness is claimed" does not apply.
+when it is provably exact (a TwoSum / Dekker residual of zero, checked only where it can
+matter: in lanes where both operands are points, on endpoints that are values of F_M0);
+every other endpoint is widened by :data:`SLACK` * |x| + :data:`SLACK_ABS` beyond the
+rounding error, which covers its own half-ulp and the roundings of the widening. This is
+a containment bound, not a bit-exact result, so the house rule "no widening where
+bit-exactness is claimed" does not apply.
+
+Bookkeeping that only saves work, never changes a bound: each value carries, as Python
+scalars, an upper bound on its magnitude (the overflow and infinity cases are handled
+only when it comes near Omega_M0) and whether any lane may be a point.
 
 Zeros are not told apart by sign (an interval reaching 0 has an unknown sign bit), and
 ``is_inf`` / ``is_nan`` are decided only where the bound makes them certain.
@@ -58,21 +63,19 @@ SLACK_ABS = 2.0**-1070
 class BVal(StrictValue):
     """A set of format values per vector: [lo, hi] (extended reals) and "may be NaN".
 
-    ``void`` (a Python bool) says whether some vector's set may have no number at all
-    (lo = +inf > hi = -inf: "surely NaN"); only a NaN constant makes such a set.
+    Python-level summaries (they save work; they never tighten a bound):
+    ``mag`` bounds |lo| and |hi| over all lanes (+inf if a lane may be infinite or
+    empty); ``point`` says whether some lane may be a single exact value; ``void``
+    whether some lane may hold no number at all (lo = +inf > hi = -inf, "surely NaN",
+    made only by a NaN constant).
     """
 
-    __slots__ = ("lo", "hi", "nan", "void", "_inf")
+    __slots__ = ("lo", "hi", "nan", "mag", "point", "void")
 
-    def __init__(self, lo: Any, hi: Any, nan: Any, void: bool = False) -> None:
-        self.lo, self.hi, self.nan, self.void = lo, hi, nan, void
-        self._inf: bool | None = None
-
-    def may_be_inf(self) -> bool:
-        """Whether some vector's set reaches an infinity (cached)."""
-        if self._inf is None:
-            self._inf = bool(np.any(self.lo == -_INF) or np.any(self.hi == _INF))
-        return self._inf
+    def __init__(self, lo: Any, hi: Any, nan: Any, mag: float, point: bool,
+                 void: bool = False) -> None:
+        self.lo, self.hi, self.nan = lo, hi, nan
+        self.mag, self.point, self.void = mag, point, void
 
     def __repr__(self) -> str:
         return f"BVal(lo={self.lo!r}, hi={self.hi!r}, nan={self.nan!r})"
@@ -96,21 +99,71 @@ class BBool(StrictValue):
 class BIn(StrictValue):
     """A raw binary64 input array; only ``convert`` accepts it."""
 
-    __slots__ = ("x",)
+    __slots__ = ("x", "_mag")
 
     def __init__(self, x: Any) -> None:
-        self.x = np.asarray(x, dtype=np.float64)
+        self.x = np.ascontiguousarray(x, dtype=np.float64)
+        self._mag: float | None = None
+
+    @property
+    def mag(self) -> float:
+        if self._mag is None:
+            self._mag = float(np.max(np.abs(self.x), initial=0.0))
+        return self._mag
+
+
+def _mask(m: np.ndarray) -> np.ndarray:
+    """An int64 mask, all ones where m: for :func:`_blend`."""
+    k = m.view(np.int8).astype(np.int64)
+    np.negative(k, out=k)
+    return k
+
+
+def _blend(k: np.ndarray, a: Any, b: Any) -> np.ndarray:
+    """np.where(k, a, b) for float64 values, bit for bit, from an int64 mask.
+
+    np.where mispredicts a branch per lane on a random mask and is about three times
+    slower than blending the bits as integers.
+    """
+    ai = np.broadcast_to(np.asarray(a, dtype=np.float64), k.shape).view(np.int64)
+    bi = np.broadcast_to(np.asarray(b, dtype=np.float64), k.shape).view(np.int64)
+    r = ai ^ bi
+    r &= k
+    r ^= bi
+    return r.view(np.float64)
 
 
 def _where(m: Any, a: Any, b: Any) -> Any:
-    """np.where that skips the work when the mask is constant (it often is)."""
+    """np.where(m, a, b) on float64 values; a constant mask (it often is) costs nothing."""
     if np.ndim(m) == 0:
         return a if m else b
     if not m.any():
         return b
     if m.all():
         return a
-    return np.where(m, a, b)
+    return _blend(_mask(m), a, b)
+
+
+def _or(p: Any, q: Any) -> Any:
+    """p | q without an array pass when either is a constant."""
+    if np.ndim(p) == 0:
+        return q if not p else np.True_
+    if np.ndim(q) == 0:
+        return p if not q else np.True_
+    return p | q
+
+
+def _and(p: Any, q: Any) -> Any:
+    if np.ndim(p) == 0:
+        return q if p else np.False_
+    if np.ndim(q) == 0:
+        return p if q else np.False_
+    return p & q
+
+
+def _up_mag(x: float) -> float:
+    """A Python-float upper bound of a computed magnitude (covers its rounding)."""
+    return x * (1.0 + 2.0**-50)
 
 
 class BoundsArith(Arith):
@@ -163,44 +216,56 @@ class BoundsArith(Arith):
                 rep = rep | (tiny & (q == np.trunc(q)))
         return rep
 
-    def _round(self, lo: np.ndarray, hi: np.ndarray, nan: Any, rnd: Round, mode: str, *,
-               exact_lo: Any, exact_hi: Any, void: bool = False) -> BVal:
+    def _round(self, lo: np.ndarray, hi: np.ndarray, nan: Any, mag: float, rnd: Round,
+               mode: str, *, exact_lo: Any, exact_hi: Any, point: bool,
+               void: bool = False) -> BVal:
         """The set of round_M(r) for r between the bounds, over every M >= M0.
 
         ``lo``/``hi`` are binary64 bounds of the exact range, each within half an ulp of
-        a true bound; ``exact_lo(mask)`` / ``exact_hi(mask)`` say where (within ``mask``)
-        the endpoint is the true bound itself (True: everywhere).
+        a true bound, and ``mag`` bounds their magnitudes. ``exact_lo(mask)`` /
+        ``exact_hi(mask)`` say where (within ``mask``) an endpoint is the true bound
+        itself (True: everywhere); they are asked only if ``point``.
         """
         omega, rel, ab = self._omega, self._rel, self._abs
         flush_zero = self.fmt.ftz and mode == "zero"
         up_safe = rnd is Round.UP and not flush_zero       # RTP(r) >= r
         down_safe = rnd is Round.DOWN and not flush_zero   # RTN(r) <= r
+        near_omega = mag >= 0.5 * omega   # |w| <= 1.5 |x| + eta: below Omega/2, no overflow
         lo_rep = None
+        out = []
         with np.errstate(all="ignore"):
-            out = []
             for x, exact, sign in ((lo, exact_lo, -1.0), (hi, exact_hi, 1.0)):
                 safe = up_safe if sign < 0 else down_safe
                 if safe and exact is True:
                     out.append(x)    # RTP(r) >= r >= lo (RTN mirrored): lo is a bound
                     continue
-                ax = np.abs(x)
                 # an inexact endpoint moves out by SLACK; the rounding error adds u|x| + eta
-                w = x + sign * (ax * SLACK + SLACK_ABS) if safe else x + sign * (ax * rel + ab)
-                # beyond +-Omega_M0: monotonicity and round(+-Omega_M0) = +-Omega_M0
-                # (|w| <= 1.5 |x| + eta, so below Omega_M0 / 2 nothing is beyond)
-                if np.max(ax, initial=0.0) >= 0.5 * omega:
+                r, a = (SLACK, SLACK_ABS) if safe else (rel, ab)
+                w = np.abs(x)
+                w *= r
+                w += a
+                if sign < 0:
+                    np.subtract(x, w, out=w)     # x - (r|x| + a)
+                else:
+                    w += x                       # x + (r|x| + a)
+                if near_omega:
+                    # beyond +-Omega_M0: monotonicity and round(+-Omega_M0) = +-Omega_M0
                     if sign < 0:
                         w = _where(w < -omega, -_INF, _where(x > omega, omega, w))
                     else:
                         w = _where(w > omega, _INF, _where(x < -omega, -omega, w))
-                if x is lo and lo_rep is not None:
-                    rep = lo_rep      # a point (a converted input): one check serves both
-                else:
-                    rep = lo_rep = self.representable(x)
-                if exact is not True:
-                    rep = rep & exact(rep)
-                out.append(_where(rep, x, w))
-        return BVal(out[0], out[1], nan, void)
+                if point:
+                    if x is lo and lo_rep is not None:
+                        rep = lo_rep      # a point (a converted input): one check serves both
+                    else:
+                        rep = lo_rep = self.representable(x)
+                    if exact is not True and rep.any():
+                        rep = rep & exact(rep)
+                    w = _where(rep, x, w)
+                out.append(w)
+        new_mag = _INF if near_omega else _up_mag(mag * (1.0 + rel) + ab)
+        is_point = point and lo_rep is not None and bool(np.any(lo_rep))
+        return BVal(out[0], out[1], nan, new_mag, is_point, void)
 
     # --- inputs --------------------------------------------------------------------------
     def input(self, x: Any) -> BIn:
@@ -215,19 +280,20 @@ class BoundsArith(Arith):
         if not isinstance(x, BIn):
             raise TypeError("convert() takes a raw input (ar.input(x)), not a format value")
         # a binary64 input is an exact point; converting it never gives NaN
-        return self._round(x.x, x.x, np.False_, rnd, self.sem.ftz_convert,
-                           exact_lo=True, exact_hi=True)
+        return self._round(x.x, x.x, np.False_, x.mag, rnd, self.sem.ftz_convert,
+                           exact_lo=True, exact_hi=True, point=True)
 
     def sub(self, a: BVal, b: BVal, *, rnd: Round) -> BVal:
         with np.errstate(all="ignore"):
             lo = a.lo - b.hi
             hi = a.hi - b.lo
-        # inf - inf (same signs) is NaN (IEEE 754 §7.2): that endpoint is unbounded
-        nan = a.nan | b.nan
-        if a.may_be_inf() or b.may_be_inf():
+        nan = _or(a.nan, b.nan)
+        if a.mag == _INF or b.mag == _INF:
+            # inf - inf (same signs) is NaN (IEEE 754 §7.2): that endpoint is unbounded
             lo = np.where(np.isnan(lo), -_INF, lo)
             hi = np.where(np.isnan(hi), _INF, hi)
-            nan = nan | ((a.hi == _INF) & (b.hi == _INF)) | ((a.lo == -_INF) & (b.lo == -_INF))
+            nan = _or(nan, ((a.hi == _INF) & (b.hi == _INF)) | ((a.lo == -_INF) & (b.lo == -_INF)))
+        point = a.point and b.point
 
         def exact_lo(m):
             return _on(m, lambda i: sub_is_exact(_at(a.lo, i), _at(b.hi, i), _at(lo, i)))
@@ -235,12 +301,13 @@ class BoundsArith(Arith):
         def exact_hi(m):
             return _on(m, lambda i: sub_is_exact(_at(a.hi, i), _at(b.lo, i), _at(hi, i)))
 
-        out = self._round(lo, hi, nan, rnd, self.sem.ftz_ops, exact_lo=exact_lo,
-                          exact_hi=exact_hi, void=a.void or b.void)
+        out = self._round(lo, hi, nan, _up_mag(a.mag + b.mag), rnd, self.sem.ftz_ops,
+                          exact_lo=exact_lo, exact_hi=exact_hi, point=point,
+                          void=a.void or b.void)
         return self._keep_void(out, a, b)
 
     def mul(self, a: BVal, b: BVal, *, rnd: Round) -> BVal:
-        infs = a.may_be_inf() or b.may_be_inf()
+        infs = a.mag == _INF or b.mag == _INF
         corners = []
         with np.errstate(all="ignore"):
             for x in (a.lo, a.hi):
@@ -254,12 +321,12 @@ class BoundsArith(Arith):
         ps = [c[2] for c in corners]
         lo = np.minimum(np.minimum(ps[0], ps[1]), np.minimum(ps[2], ps[3]))
         hi = np.maximum(np.maximum(ps[0], ps[1]), np.maximum(ps[2], ps[3]))
-        nan = a.nan | b.nan
+        nan = _or(a.nan, b.nan)
         if infs and self.sem.zero_times_inf == "nan":
             a0, b0 = (a.lo <= 0) & (a.hi >= 0), (b.lo <= 0) & (b.hi >= 0)
             a_inf = (a.lo == -_INF) | (a.hi == _INF)
             b_inf = (b.lo == -_INF) | (b.hi == _INF)
-            nan = nan | (a0 & b_inf) | (a_inf & b0)
+            nan = _or(nan, (a0 & b_inf) | (a_inf & b0))
 
         def exact_at(bound):
             # the bound is exact iff every corner product equal to it is exact (a larger
@@ -276,8 +343,10 @@ class BoundsArith(Arith):
                 return _on(m, on)
             return check
 
-        out = self._round(lo, hi, nan, rnd, self.sem.ftz_ops, exact_lo=exact_at(lo),
-                          exact_hi=exact_at(hi), void=a.void or b.void)
+        mag = _INF if infs else _up_mag(a.mag * b.mag)
+        out = self._round(lo, hi, nan, mag, rnd, self.sem.ftz_ops, exact_lo=exact_at(lo),
+                          exact_hi=exact_at(hi), point=a.point and b.point,
+                          void=a.void or b.void)
         return self._keep_void(out, a, b)
 
     @staticmethod
@@ -287,59 +356,69 @@ class BoundsArith(Arith):
             return out
         empty = ~(a.nonempty() & b.nonempty())
         return BVal(np.where(empty, _INF, out.lo), np.where(empty, -_INF, out.hi),
-                    out.nan | empty, True)
+                    _or(out.nan, empty), _INF, out.point, True)
 
     def neg(self, a: BVal) -> BVal:
-        return BVal(-a.hi, -a.lo, a.nan, a.void)
+        return BVal(-a.hi, -a.lo, a.nan, a.mag, a.point, a.void)
 
     def lt(self, a: BVal, b: BVal) -> BBool:
-        both = a.nonempty() & b.nonempty()
-        return BBool(both & (a.lo < b.hi), a.nan | b.nan | (a.hi >= b.lo))
+        t = a.lo < b.hi
+        if a.void or b.void:
+            t = t & a.nonempty() & b.nonempty()
+        return BBool(t, _or(_or(a.nan, b.nan), a.hi >= b.lo))
 
     def le(self, a: BVal, b: BVal) -> BBool:
-        both = a.nonempty() & b.nonempty()
-        return BBool(both & (a.lo <= b.hi), a.nan | b.nan | (a.hi > b.lo))
+        t = a.lo <= b.hi
+        if a.void or b.void:
+            t = t & a.nonempty() & b.nonempty()
+        return BBool(t, _or(_or(a.nan, b.nan), a.hi > b.lo))
 
     def select(self, c: BBool, a: Any, b: Any) -> Any:
         if not isinstance(c, BBool):
             raise TypeError("select's condition must be a boolean of this backend")
         if isinstance(a, BBool):
-            return BBool((c.t & a.t) | (c.f & b.t), (c.t & a.f) | (c.f & b.f))
+            return BBool(_or(_and(c.t, a.t), _and(c.f, b.t)), _or(_and(c.t, a.f), _and(c.f, b.f)))
         if not np.any(c.f):
             return a
         if not np.any(c.t):
             return b
-        lo, hi = _where(c.t, a.lo, b.lo), _where(c.t, a.hi, b.hi)
+        k = _mask(np.broadcast_to(c.t, np.broadcast(c.t, c.f).shape))
+        lo, hi = _blend(k, a.lo, b.lo), _blend(k, a.hi, b.hi)
         both = c.t & c.f
         if np.any(both):
             # an undecided condition takes the hull of both operands
-            lo = _where(both, np.minimum(a.lo, b.lo), lo)
-            hi = _where(both, np.maximum(a.hi, b.hi), hi)
-        return BVal(lo, hi, (c.t & a.nan) | (c.f & b.nan), a.void or b.void)
+            kb = _mask(both)
+            lo = _blend(kb, np.minimum(a.lo, b.lo), lo)
+            hi = _blend(kb, np.maximum(a.hi, b.hi), hi)
+        return BVal(lo, hi, _or(_and(c.t, a.nan), _and(c.f, b.nan)), max(a.mag, b.mag),
+                    a.point or b.point, a.void or b.void)
 
     def is_nan(self, a: BVal) -> BBool:
         return BBool(a.nan, a.nonempty())
 
     def is_inf(self, a: BVal) -> BBool:
+        if a.mag < _INF:
+            return BBool(np.False_, np.True_)
         ne = a.nonempty()
         only_inf = (a.lo == a.hi) & np.isinf(a.lo)
-        return BBool(ne & ((a.lo == -_INF) | (a.hi == _INF)), a.nan | (ne & ~only_inf))
+        return BBool(ne & ((a.lo == -_INF) | (a.hi == _INF)), _or(a.nan, ne & ~only_inf))
 
     def is_zero(self, a: BVal) -> BBool:
         ne = a.nonempty()
-        return BBool(ne & (a.lo <= 0) & (a.hi >= 0), a.nan | (ne & ~((a.lo == 0) & (a.hi == 0))))
+        return BBool(ne & (a.lo <= 0) & (a.hi >= 0),
+                     _or(a.nan, ne & ~((a.lo == 0) & (a.hi == 0))))
 
     def sign_bit(self, a: BVal) -> BBool:
         # zeros are not told apart: a set reaching 0 may hold -0 and +0; a NaN's sign bit
         # may be either
         ne = a.nonempty()
-        return BBool(a.nan | (ne & (a.lo <= 0)), a.nan | (ne & (a.hi >= 0)))
+        return BBool(_or(a.nan, ne & (a.lo <= 0)), _or(a.nan, ne & (a.hi >= 0)))
 
     def and_(self, p: BBool, q: BBool) -> BBool:
-        return BBool(p.t & q.t, p.f | q.f)
+        return BBool(_and(p.t, q.t), _or(p.f, q.f))
 
     def or_(self, p: BBool, q: BBool) -> BBool:
-        return BBool(p.t | q.t, p.f & q.f)
+        return BBool(_or(p.t, q.t), _and(p.f, q.f))
 
     def not_(self, p: BBool) -> BBool:
         return BBool(p.f, p.t)
@@ -347,8 +426,8 @@ class BoundsArith(Arith):
     def const(self, value: float) -> BVal:
         v = float(value)
         if np.isnan(v):
-            return BVal(np.float64(_INF), np.float64(-_INF), np.True_, True)
-        return BVal(np.float64(v), np.float64(v), np.False_)
+            return BVal(np.float64(_INF), np.float64(-_INF), np.True_, _INF, False, True)
+        return BVal(np.float64(v), np.float64(v), np.False_, abs(v), True)
 
     def const_bool(self, value: bool) -> BBool:
         return BBool(np.bool_(bool(value)), np.bool_(not value))

@@ -1,0 +1,516 @@
+"""The sweep engine: false-hit and false-miss counts per format and algorithm.
+
+:func:`run_sweep` streams a workload in chunks (so memory does not grow with n), computes
+the exact reference once per chunk and reuses it for every format and algorithm, and
+emulates each algorithm bit-exactly with the numpy estimator. Chunks are independent
+(each is a run of whole workload shards, seeded by ``SeedSequence([seed, shard])``), so a
+process pool over chunks (``jobs``) gives the same numbers as one process.
+
+**Width skipping** (``skip=True``). For the widths of one exponent width and subnormal
+mode, taken in increasing order, the engine evaluates :mod:`raabb.backends.bounds` at a
+few of them (:func:`plan_bounds`): a vector decided by the bound at width M0 has that
+decision at every width M >= M0, so from then on only the still-undecided vectors are
+emulated. ``skip=False`` emulates every vector at every width; both give identical
+counts (``tests/test_sweep.py``).
+
+**Rows** (:class:`Row`, and the JSON schema ``raabb.sweep/1``): one per (format,
+algorithm), in the order formats x algorithms were given.
+
+=====================  ===============================================================
+``algorithm``           the algorithm's name (``interval``, or ``file.py:function``)
+``exp_bits``,           the format: E, M (FloPoCo's wE, wF) and ``ieee`` / ``ftz``
+``frac_bits``,
+``subnormals``
+``n``                   vectors tested
+``true_hits``,          the exact reference's hits and misses
+``true_misses``
+``false_hits``          exact miss, the format's test reports a hit
+``false_misses``        exact hit, the format's test reports a miss
+``false_hit_rate``      false_hits / true_misses (the paper's definition; null if no miss)
+``false_hit_rate_lo``,  its 95 % Wilson score interval
+``false_hit_rate_hi``
+``false_miss_kinds``    for workloads with kinds (``hard``): false misses per sub-generator
+``emulated``            vectors emulated bit-exactly for this row (the rest were decided
+                        by the bound; = n with ``skip=False``)
+``seconds``             CPU seconds spent deciding this row (bounds and emulation)
+``tests_per_second``    n / seconds: the row's decision throughput (with ``skip=False``,
+                        the emulator's own throughput)
+``ops_<kind>``          primitive operations per test, by :mod:`raabb.backends.count`
+                        kind (``ops_fp`` = converters + add/sub + multipliers)
+``slice_luts``,         for E = 11 and the authors' design (``interval``,
+``slice_registers``,    ``interval-as-printed``): the authors' RTL synthesis estimate at
+``min_period_ns``       that wF (``raabb/data/``); null otherwise or where not measured
+=====================  ===============================================================
+
+Timing fields (``seconds``, ``tests_per_second``) vary run to run; every other field is
+a deterministic function of (formats, algorithms, workload, n, seed, semantics).
+"""
+
+from __future__ import annotations
+
+import collections
+import concurrent.futures
+import csv
+import dataclasses
+import functools
+import importlib.resources
+import math
+import multiprocessing
+import pathlib
+import time
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from raabb import __version__
+from raabb import algorithms as algorithms_mod
+from raabb import vectors as vectors_mod
+from raabb.arith import Algorithm
+from raabb.backends.count import KINDS as OP_KINDS
+from raabb.backends.count import count_ops
+from raabb.errors import Cancelled, InvalidParameter
+from raabb.formats import DEFAULT_SEMANTICS, Format, Semantics
+from raabb.reference import exact_hits
+from raabb.vectors import SHARD_SIZE, Vectors
+
+SCHEMA = "raabb.sweep/1"
+#: vectors per chunk (a multiple of the shard size, so no shard is generated twice)
+DEFAULT_CHUNK = 2 * SHARD_SIZE
+#: vectors per numpy call inside a chunk (operands stay in cache: about 2x faster than
+#: whole chunks)
+BLOCK = 16384
+#: false-miss vectors kept per row (the count is always exact)
+FALSE_MISS_CAP = 1000
+#: the largest n a sweep accepts
+N_MAX = 10**11
+#: z for a 95 % two-sided interval
+Z95 = 1.959963984540054
+#: the algorithms the authors' RTL implements (the synthesis data describe them)
+RTL_ALGORITHMS = ("interval", "interval-as-printed")
+#: the device of the synthesis rows used (every width has one; wF = 52 also has a 7z010 row)
+RTL_DEVICE = "7z020clg484-3"
+RTL_FIELDS = ("slice_luts", "slice_registers", "min_period_ns")
+OP_FIELDS = tuple(f"ops_{k}" for k in OP_KINDS) + ("ops_fp",)
+
+
+def wilson(k: int, n: int, z: float = Z95) -> tuple[float | None, float | None]:
+    """The Wilson score interval of a binomial proportion k/n (None, None if n = 0).
+
+    >>> lo, hi = wilson(0, 1000)
+    >>> lo, round(hi, 5)
+    (0.0, 0.00383)
+    """
+    if n == 0:
+        return None, None
+    p = k / n
+    den = 1 + z * z / n
+    center = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, center - half), min(1.0, center + half)
+
+
+@functools.cache
+def synthesis() -> dict[int, dict[str, float | int | None]]:
+    """The authors' RTL synthesis estimates by wF (E = 11), from ``raabb/data``."""
+    text = importlib.resources.files("raabb").joinpath("data/raabb_fpl18_synthesis.csv").read_text()
+    rows = csv.DictReader(line for line in text.splitlines() if not line.startswith("#"))
+    out: dict[int, dict[str, float | int | None]] = {}
+    for r in rows:
+        if r["device"] != RTL_DEVICE:
+            continue
+        out[int(r["mantissa_bits_wF"])] = {
+            "slice_luts": int(r["slice_luts"]) if r["slice_luts"] else None,
+            "slice_registers": int(r["slice_registers"]) if r["slice_registers"] else None,
+            "min_period_ns": float(r["min_period_ns"]) if r["min_period_ns"] else None,
+        }
+    return out
+
+
+def rtl_costs(alg_name: str, fmt: Format) -> dict[str, Any]:
+    """The RTL cost fields of a row (all None unless E = 11 and the authors' design)."""
+    if fmt.exp_bits == 11 and alg_name in RTL_ALGORITHMS:
+        got = synthesis().get(fmt.frac_bits)
+        if got:
+            return dict(got)
+    return dict.fromkeys(RTL_FIELDS)
+
+
+def plan_bounds(widths: Sequence[int], *, min_remaining: int = 3) -> list[int]:
+    """The widths (of one exponent width) at which the skipping bound is evaluated.
+
+    Geometric: at the first width >= 2, then whenever the width has doubled since the
+    last evaluation, and only while at least ``min_remaining`` widths are left to use it
+    (the bound costs more than one emulation; it pays off over later widths).
+
+    >>> plan_bounds(range(1, 53))
+    [2, 4, 8, 16, 32]
+    >>> plan_bounds([23])
+    []
+    """
+    ws = sorted(set(widths))
+    plan: list[int] = []
+    for i, m in enumerate(ws):
+        if m >= max(2, 2 * (plan[-1] if plan else 1)) and len(ws) - i >= min_remaining:
+            plan.append(m)
+    return plan
+
+
+@dataclasses.dataclass
+class Row:
+    """One sweep row; see the module docstring for the fields."""
+
+    algorithm: str
+    exp_bits: int
+    frac_bits: int
+    subnormals: str
+    n: int = 0
+    true_hits: int = 0
+    true_misses: int = 0
+    false_hits: int = 0
+    false_misses: int = 0
+    false_miss_kinds: dict[str, int] = dataclasses.field(default_factory=dict)
+    emulated: int = 0
+    seconds: float = 0.0
+    ops: dict[str, int] = dataclasses.field(default_factory=dict)
+    rtl: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    @property
+    def fmt(self) -> Format:
+        return Format(self.exp_bits, self.frac_bits, self.subnormals)
+
+    @property
+    def false_hit_rate(self) -> float | None:
+        return self.false_hits / self.true_misses if self.true_misses else None
+
+    def as_dict(self) -> dict[str, Any]:
+        lo, hi = wilson(self.false_hits, self.true_misses)
+        d = {"algorithm": self.algorithm, "exp_bits": self.exp_bits,
+             "frac_bits": self.frac_bits, "subnormals": self.subnormals, "n": self.n,
+             "true_hits": self.true_hits, "true_misses": self.true_misses,
+             "false_hits": self.false_hits, "false_misses": self.false_misses,
+             "false_hit_rate": self.false_hit_rate, "false_hit_rate_lo": lo,
+             "false_hit_rate_hi": hi, "false_miss_kinds": dict(sorted(self.false_miss_kinds.items())),
+             "emulated": self.emulated, "seconds": self.seconds,
+             "tests_per_second": (self.n / self.seconds) if self.seconds > 0 else None}
+        d.update({f"ops_{k}": self.ops.get(k) for k in OP_KINDS})
+        d["ops_fp"] = (sum(self.ops[k] for k in ("convert", "add_sub", "mul"))
+                       if self.ops else None)
+        d.update({f: self.rtl.get(f) for f in RTL_FIELDS})
+        return d
+
+
+#: the CSV columns (the JSON row fields, false_miss_kinds written as kind=count;...)
+CSV_FIELDS = tuple(Row("", 11, 1, "ieee").as_dict())
+
+
+@dataclasses.dataclass
+class FalseMisses:
+    """The first false-miss vectors of one row: stream indices and the vectors."""
+
+    index: np.ndarray
+    vectors: Vectors
+
+
+@dataclasses.dataclass
+class SweepResult:
+    """A finished sweep: rows, and the kept false-miss vectors per row."""
+
+    workload: str
+    n: int
+    seed: int
+    semantics: Semantics
+    skip: bool
+    rows: list[Row]
+    false_misses: list[FalseMisses]
+    elapsed: float = 0.0
+
+    def as_dict(self) -> dict[str, Any]:
+        """The stable JSON object (schema ``raabb.sweep/1``)."""
+        return {"schema": SCHEMA, "raabb_version": __version__, "workload": self.workload,
+                "n": self.n, "seed": self.seed, "semantics": self.semantics.as_dict(),
+                "skip": self.skip, "elapsed_seconds": self.elapsed,
+                "rows": [r.as_dict() for r in self.rows]}
+
+    def total_false_misses(self) -> int:
+        return sum(r.false_misses for r in self.rows)
+
+    def save_false_misses(self, path: str | pathlib.Path) -> int:
+        """Write the kept false-miss vectors to an ``.npz`` :func:`raabb.vectors.load`
+        reads; extra arrays say where each came from: ``index`` (position in the
+        workload's stream), ``row`` (into ``row_algorithm``, ``row_exp_bits``,
+        ``row_frac_bits``, ``row_subnormals``) and, for ``hard``, ``kind``. Returns the
+        number of vectors written."""
+        parts = [fm.vectors for fm in self.false_misses]
+        index = np.concatenate([fm.index for fm in self.false_misses] + [np.zeros(0, np.int64)])
+        row = np.concatenate([np.full(len(fm.index), i, np.int32)
+                              for i, fm in enumerate(self.false_misses)] + [np.zeros(0, np.int32)])
+        extra: dict[str, np.ndarray] = {
+            "index": index.astype(np.int64), "row": row,
+            "row_algorithm": np.array([r.algorithm for r in self.rows], dtype=str),
+            "row_exp_bits": np.array([r.exp_bits for r in self.rows], dtype=np.int32),
+            "row_frac_bits": np.array([r.frac_bits for r in self.rows], dtype=np.int32),
+            "row_subnormals": np.array([r.subnormals for r in self.rows], dtype=str),
+            "workload": np.array(self.workload), "seed": np.array(self.seed, dtype=np.uint64),
+        }
+        kinds = _kinds_at(self.workload, index)
+        if kinds is not None:
+            extra["kind"] = kinds.astype(str)
+        vectors_mod.save(path, Vectors.concat(parts), **extra)
+        return len(index)
+
+
+def _kinds_at(workload: str, index: np.ndarray) -> np.ndarray | None:
+    w = vectors_mod.get_workload(workload)
+    if w.kinds is None:
+        return None
+    return np.array(w.kinds, dtype=object)[index % SHARD_SIZE % len(w.kinds)]
+
+
+# --- the work of one chunk (runs in a worker process) -----------------------------------------
+@dataclasses.dataclass(frozen=True)
+class _Task:
+    start: int
+    stop: int
+    workload: str
+    seed: int
+    algorithms: tuple[Any, ...]       # Algorithm objects, or portable specs (see _portable)
+    groups: tuple[tuple[int, str, tuple[int, ...]], ...]   # (E, subnormals, widths)
+    sem: Semantics
+    skip: bool
+    cap: int
+
+
+def _portable(alg: Algorithm) -> Any:
+    """A picklable stand-in: the built-in's name or the plug-in's path (None: neither)."""
+    if algorithms_mod.BUILTINS.get(alg.name) is alg:
+        return ("builtin", alg.name)
+    path, _, fn = alg.name.rpartition(":")
+    if path.endswith(".py") and pathlib.Path(path).is_file() and fn.isidentifier():
+        return ("plugin", alg.name)
+    return None
+
+
+def _resolve(spec: Any) -> Algorithm:
+    if isinstance(spec, Algorithm):
+        return spec
+    return algorithms_mod.get(spec[1])
+
+
+def _emulate(alg: Algorithm, fmt: Format, v: Vectors, sem: Semantics) -> np.ndarray:
+    from raabb.run import decide
+    return decide(alg, fmt, v, sem)
+
+
+def _blocks(fn: Callable[[Vectors], Any], v: Vectors, idx: np.ndarray | None = None) -> Any:
+    """fn over v (or v[idx]) in blocks of :data:`BLOCK` vectors, results concatenated
+    (numpy is fastest on operands that stay in cache)."""
+    m = len(v) if idx is None else len(idx)
+    parts = [fn(v[s:s + BLOCK] if idx is None else v[idx[s:s + BLOCK]])
+             for s in range(0, m, BLOCK)]
+    if parts and isinstance(parts[0], tuple):
+        return tuple(np.concatenate(p) for p in zip(*parts))
+    return np.concatenate(parts) if parts else np.zeros(0, bool)
+
+
+def _count_kinds(kinds: np.ndarray | None, idx: np.ndarray) -> dict[str, int]:
+    if kinds is None or not len(idx):
+        return {}
+    names, counts = np.unique(kinds[idx].astype(str), return_counts=True)
+    return {str(k): int(c) for k, c in zip(names, counts)}
+
+
+def _run_task(task: _Task) -> dict[tuple[str, int, int, str], dict[str, Any]]:
+    """Counts for every (group width, algorithm) on vectors start..stop-1."""
+    from raabb.backends.bounds import decide_bounds
+
+    v = vectors_mod.stream(task.workload, task.seed, task.start, task.stop)
+    exact = _blocks(exact_hits, v)
+    kinds = vectors_mod.kinds(task.workload, task.start, task.stop)
+    n = len(v)
+    n_hits = int(exact.sum())
+    out: dict[tuple[str, int, int, str], dict[str, Any]] = {}
+    for spec in task.algorithms:
+        alg = _resolve(spec)
+        for e, sub, widths in task.groups:
+            plan = set(plan_bounds(widths)) if task.skip else set()
+            undecided = np.arange(n)
+            # vectors decided by the bound keep their decision: their counts are fixed
+            fixed_false_hits = 0
+            fixed_fm = np.zeros(0, np.intp)
+            for m in widths:
+                fmt = Format(e, m, sub)
+                t0 = time.process_time()
+                if m in plan and len(undecided):
+                    # decided here: the same decision at every width >= m (bounds.py)
+                    d, h = _blocks(lambda w: decide_bounds(alg, fmt, w, task.sem), v, undecided)
+                    newly, h, ex = undecided[d], h[d], exact[undecided[d]]
+                    fixed_false_hits += int(np.count_nonzero(h & ~ex))
+                    fixed_fm = np.union1d(fixed_fm, newly[ex & ~h])
+                    undecided = undecided[~d]
+                hit = _blocks(lambda w: _emulate(alg, fmt, w, task.sem), v, undecided)
+                seconds = time.process_time() - t0
+                ex = exact[undecided]
+                fm_idx = np.union1d(fixed_fm, undecided[ex & ~hit])
+                out[(alg.name, e, m, sub)] = {
+                    "n": n, "true_hits": n_hits, "true_misses": n - n_hits,
+                    "false_hits": fixed_false_hits + int(np.count_nonzero(hit & ~ex)),
+                    "false_misses": len(fm_idx),
+                    "false_miss_kinds": _count_kinds(kinds, fm_idx),
+                    "emulated": len(undecided), "seconds": seconds,
+                    "fm_index": fm_idx[:task.cap] + task.start,
+                    "fm_vectors": v[fm_idx[:task.cap]],
+                }
+    return out
+
+
+# --- the engine --------------------------------------------------------------------------------
+def _check_n(n: Any) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= N_MAX:
+        raise InvalidParameter("--n", f"an integer in 1..{N_MAX:.0e}".replace("e+", "e"), n)
+    return int(n)
+
+
+def _pool(jobs: int) -> concurrent.futures.ProcessPoolExecutor:
+    methods = multiprocessing.get_all_start_methods()
+    # forkserver: workers fork from a clean server process (safe when the caller has
+    # threads, e.g. the gRPC service), without spawn's per-worker start-up
+    ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    if "forkserver" in methods:
+        ctx.set_forkserver_preload(["raabb.sweep", "raabb.backends.bounds", "raabb.backends.numpy"])
+    return concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+
+
+def run_sweep(formats: Iterable[Format], algorithms: Iterable[Algorithm | str], workload: str,
+              n: int, seed: int, sem: Semantics = DEFAULT_SEMANTICS, *, jobs: int = 1,
+              chunk: int = DEFAULT_CHUNK, skip: bool = True,
+              should_stop: Callable[[], bool] | None = None,
+              on_progress: Callable[[int, int], None] | None = None,
+              false_miss_cap: int = FALSE_MISS_CAP) -> SweepResult:
+    """Sweep formats x algorithms over n vectors of a seeded workload.
+
+    Args:
+        formats: the formats (rows come out in this order, times ``algorithms``).
+        algorithms: :class:`~raabb.arith.Algorithm` objects or names/plug-in specs.
+        workload: a name in :data:`raabb.vectors.WORKLOADS`.
+        n: vectors, 1..:data:`N_MAX`. seed: the workload seed (0..2^64-1).
+        sem: the hardware semantics.
+        jobs: worker processes (1: in this process). The numbers do not depend on it.
+        chunk: vectors per unit of work; memory grows with it, not with n.
+        skip: use the width-skipping bound (identical numbers, less work).
+        should_stop: polled between chunks; when it returns true the sweep raises
+            :class:`~raabb.errors.Cancelled`.
+        on_progress: called as ``on_progress(done, n)`` after each chunk.
+        false_miss_cap: false-miss vectors kept per row.
+
+    Raises:
+        InvalidParameter: n, seed, jobs, chunk or workload out of range; no formats or
+            algorithms.
+        Cancelled: ``should_stop()`` returned true.
+    """
+    fmts = list(formats)
+    algs = [a if isinstance(a, Algorithm) else algorithms_mod.get(a) for a in algorithms]
+    if not fmts:
+        raise InvalidParameter("formats", "at least one format", fmts)
+    if not algs:
+        raise InvalidParameter("--algorithm", "at least one algorithm", algs)
+    if len({a.name for a in algs}) != len(algs):
+        raise InvalidParameter("--algorithm", "distinct algorithms", [a.name for a in algs])
+    n = _check_n(n)
+    seed = vectors_mod.check_seed(seed)
+    vectors_mod.get_workload(workload)
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= 1024:
+        raise InvalidParameter("--jobs", "an integer in 1..1024", jobs)
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise InvalidParameter("chunk", "a positive integer", chunk)
+    fmts = list(dict.fromkeys(fmts))
+    groups_d: dict[tuple[int, str], set[int]] = collections.defaultdict(set)
+    for f in fmts:
+        groups_d[(f.exp_bits, f.subnormals)].add(f.frac_bits)
+    groups = tuple((e, s, tuple(sorted(ms))) for (e, s), ms in groups_d.items())
+    specs = [_portable(a) for a in algs]
+    if jobs > 1 and any(s is None for s in specs):
+        jobs = 1      # an algorithm made from source text cannot be sent to a worker
+    task_algs = tuple(specs) if jobs > 1 else tuple(algs)
+    tasks = [_Task(s, min(n, s + chunk), workload, seed, task_algs, groups, sem, skip,
+                   false_miss_cap) for s in range(0, n, chunk)]
+
+    rows = {(a.name, f.exp_bits, f.frac_bits, f.subnormals):
+            Row(a.name, f.exp_bits, f.frac_bits, f.subnormals, ops=count_ops(a, f, sem),
+                rtl=rtl_costs(a.name, f))
+            for f in fmts for a in algs}
+    kept: dict[tuple, list[FalseMisses]] = {k: [] for k in rows}
+    kept_n = dict.fromkeys(rows, 0)
+    done = 0
+    t_start = time.perf_counter()
+
+    def merge(res: dict[str, Any]) -> None:
+        nonlocal done
+        for key, c in res.items():
+            r = rows[key]
+            for f in ("n", "true_hits", "true_misses", "false_hits", "false_misses", "emulated"):
+                setattr(r, f, getattr(r, f) + c[f])
+            r.seconds += c["seconds"]
+            for k, cnt in c["false_miss_kinds"].items():
+                r.false_miss_kinds[k] = r.false_miss_kinds.get(k, 0) + int(cnt)
+            room = false_miss_cap - kept_n[key]
+            if room > 0 and len(c["fm_index"]):
+                kept[key].append(FalseMisses(c["fm_index"][:room], c["fm_vectors"][:room]))
+                kept_n[key] += min(room, len(c["fm_index"]))
+        done += next(iter(res.values()))["n"]
+        if on_progress is not None:
+            on_progress(done, n)
+
+    def stop_requested() -> bool:
+        return should_stop is not None and bool(should_stop())
+
+    if jobs == 1:
+        for t in tasks:
+            if stop_requested():
+                raise Cancelled(f"sweep stopped after {done} of {n} vectors")
+            merge(_run_task(t))
+    else:
+        _run_pool(tasks, jobs, merge, stop_requested, lambda: done, n)
+
+    ordered = [rows[(a.name, f.exp_bits, f.frac_bits, f.subnormals)] for f in fmts for a in algs]
+    fms = []
+    for a_row in ordered:
+        key = (a_row.algorithm, a_row.exp_bits, a_row.frac_bits, a_row.subnormals)
+        parts = kept[key]
+        fms.append(FalseMisses(np.concatenate([p.index for p in parts] + [np.zeros(0, np.int64)]),
+                               Vectors.concat([p.vectors for p in parts])))
+    return SweepResult(workload, n, seed, sem, skip, ordered, fms,
+                       elapsed=time.perf_counter() - t_start)
+
+
+def _run_pool(tasks: list[_Task], jobs: int, merge: Callable[[dict], None],
+              stop_requested: Callable[[], bool], done: Callable[[], int], n: int) -> None:
+    """Run tasks on a process pool; merge results in task order (deterministic lists)."""
+    pending: dict[int, Any] = {}
+    futures: dict[concurrent.futures.Future, int] = {}
+    next_submit = 0
+    next_merge = 0
+    pool = _pool(jobs)
+    try:
+        while next_merge < len(tasks):
+            if stop_requested():
+                raise Cancelled(f"sweep stopped after {done()} of {n} vectors")
+            # keep at most 2 tasks per worker in flight: bounded memory
+            while next_submit < len(tasks) and len(futures) + len(pending) < 2 * jobs:
+                futures[pool.submit(_run_task, tasks[next_submit])] = next_submit
+                next_submit += 1
+            finished, _ = concurrent.futures.wait(list(futures), timeout=0.2,
+                                                  return_when=concurrent.futures.FIRST_COMPLETED)
+            for fut in finished:
+                pending[futures.pop(fut)] = fut.result()
+            while next_merge in pending:
+                merge(pending.pop(next_merge))
+                next_merge += 1
+    finally:
+        for fut in futures:
+            fut.cancel()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+__all__ = ["CSV_FIELDS", "DEFAULT_CHUNK", "FalseMisses", "Row", "SCHEMA", "SweepResult",
+           "plan_bounds", "run_sweep", "rtl_costs", "synthesis", "wilson"]
