@@ -93,12 +93,36 @@ def tune_allocator() -> bool:
 
 # --- values -------------------------------------------------------------------------------
 class NVal(StrictValue):
-    """Format values: ``a`` is a float64 ndarray, shape (n,) or 0-d (constants)."""
+    """Format values: ``a`` is a float64 ndarray, shape (n,) or 0-d (constants).
 
-    __slots__ = ("a",)
+    Treated as immutable: derived arrays (the Dekker split, products with other values)
+    are memoised on it, keyed by the other operand (which the memo keeps alive).
+    """
+
+    __slots__ = ("a", "_memo")
 
     def __init__(self, a: np.ndarray) -> None:
         self.a = np.asarray(a, dtype=F64)        # ufuncs return numpy scalars for 0-d input
+        self._memo: dict | None = None
+
+    def memo(self) -> dict:
+        if self._memo is None:
+            self._memo = {}
+        return self._memo
+
+    def split(self) -> tuple[np.ndarray, np.ndarray]:
+        """(hi, lo) with a = hi + lo, hi of <= 26 significant bits, |lo| <= 2^26 units in
+        the last place of a (so lo has <= 26 bits): the pattern rounded to a multiple of
+        2^27 (ties away; a carry into the exponent is a correct rounding up)."""
+        memo = self.memo()
+        hit = memo.get("split")
+        if hit is None:
+            hi = np.add(self.a.view(I64), I64(1 << 26))
+            np.bitwise_and(hi, I64(~((1 << 27) - 1)), out=hi)
+            hi = hi.view(F64)
+            with np.errstate(all="ignore"):
+                hit = memo["split"] = (hi, np.subtract(self.a, hi))
+        return hit
 
     def __repr__(self) -> str:
         return f"NVal({self.a!r})"
@@ -154,6 +178,9 @@ class _Grid:
         self.ieee64 = self.e11 and not self.ftz          # the grid is uniform in bit patterns
         self.binary64 = self.ieee64 and self.M == 52     # the format is binary64 itself
         self.exact_products = self.M + 1 <= 26           # p-bit x p-bit fits in 53 bits
+        # E <= 9: |a*b| >= Q^2 >= 2^-612 for non-zero format values, so a zero product is
+        # an exact one (a zero operand), never an underflow of binary64
+        self.zero_products_exact = self.E <= 9
         # the fast-path ranges of |s| (int64 patterns of binary64 magnitudes): [lo, hi)
         lo_normal = _pat(2.0 ** self.emin)
         hi_normal = _pat(2.0 ** self.emax) if not self.e11 else _pat(np.inf)
@@ -179,12 +206,36 @@ def _grid(fmt: Format) -> _Grid:
     return _Grid(fmt)
 
 
-def _outside(bits: np.ndarray, rng: tuple[Any, Any]) -> np.ndarray:
-    """Lanes whose magnitude pattern is outside [lo, lo + span): one unsigned compare."""
+def _hard_lanes(bits: np.ndarray, rng: tuple[Any, Any], zero_ok: bool = False
+                ) -> np.ndarray | None:
+    """The lanes whose magnitude pattern lies outside [lo, lo + span) (zeros excepted if
+    ``zero_ok``), or None if there are none.
+
+    The usual all-fine case costs two reductions of t = |bits| - 1: a zero becomes -1,
+    which no int64 max and no uint64 min sees, so they give the largest magnitude and
+    the least non-zero one.
+    """
     lo, span = rng
     t = np.bitwise_and(bits, ABS)
-    np.subtract(t, lo, out=t)
-    return np.greater_equal(t.view(U64), span)
+    if t.size == 0:
+        return None
+    np.subtract(t, _ONE, out=t)
+    top = int(t.max()) + 1                  # the largest magnitude
+    least = int(t.view(U64).min()) + 1      # the least non-zero magnitude (2^64: none)
+    zeros_fine = zero_ok or int(t.min()) >= 0
+    if zeros_fine and (least == 1 << 64 or (least >= lo and top - int(lo) < int(span))):
+        return None
+    np.add(t, _ONE - lo, out=t)             # |bits| - lo
+    hard = np.greater_equal(t.view(U64), span)
+    if zero_ok:
+        hard &= np.not_equal(np.bitwise_and(bits, ABS), 0)
+    return hard
+
+
+def _nonfinite_lanes(v: np.ndarray) -> np.ndarray | None:
+    """The lanes holding inf or NaN, or None if there are none."""
+    fin = np.isfinite(v)
+    return None if fin.all() else ~fin
 
 
 # --- the general path: every lane, every format --------------------------------------------
@@ -370,23 +421,16 @@ def _k_exact(g: _Grid, bs: np.ndarray, rnd: Round) -> np.ndarray:
 
 
 def _k_sticky(g: _Grid, bs: np.ndarray, e: np.ndarray, rnd: Round) -> np.ndarray:
-    """Round X = s + e (s = fl(X), patterns ``bs``; e exact) to the grid with step 2^sh.
+    """Round X = s + e (s = fl(X), patterns ``bs``; e exact, |e| <= ulp(s)/2) to the grid
+    with step 2^sh.
 
-    RTP: for s >= 0 the magnitude goes up from m' = m + 0 with sticky [e > 0]
-    (``m + mask + [e > 0]``); for s < 0 it goes down from m' = m - [e > 0]. RTN is not
-    needed here: callers use RTN(x) = -RTP(-x). RNE: m' = m - [|X| < |s|] and the sticky
-    bit [e != 0] break the tie that the low bits of m alone cannot.
+    With sigma = -1 on negative lanes: RTP rounds the magnitude up from m' = m with the
+    sticky bit [e > 0] on positive lanes (``m + mask + [e > 0]``) and down from
+    m' = m - [e > 0] on negative lanes; RTN is the mirror image. RNE: m' = m - [|X| < |s|]
+    and the sticky bit [e != 0] break the ties that the low bits of m alone cannot. An
+    exact zero keeps the sign of s (callers: products' zeros are the xor of the signs;
+    sub computes RTN as -RTP(b - a)).
     """
-    if rnd is UP:
-        pe = np.greater(e, 0.0)                     # e > 0 (false for +-0 and NaN)
-        neg = np.right_shift(bs, 63)                # -1 / 0
-        t = np.bitwise_and(neg, pe)                 # [e>0] on negative lanes
-        u = np.add(pe, g.mask, dtype=I64)           # mask + [e>0]
-        np.bitwise_and(u, np.invert(neg), out=u)    # ... on positive lanes
-        np.subtract(u, t, out=u)
-        np.add(u, bs, out=u)
-        np.bitwise_and(u, g.notmask, out=u)
-        return u
     if rnd is NEAREST:
         nz = np.not_equal(e, 0.0)                   # the sticky bit
         t = np.bitwise_xor(e.view(I64), bs)
@@ -400,12 +444,34 @@ def _k_sticky(g: _Grid, bs: np.ndarray, e: np.ndarray, rnd: Round) -> np.ndarray
         np.add(t, mp, out=t)
         np.bitwise_and(t, g.notmask, out=t)
         return t
-    raise ValueError("RTN is computed as -RTP(-x)")  # pragma: no cover - internal misuse
+    neg = np.right_shift(bs, 63)                    # sigma: -1 on negative lanes, else 0
+    # pi = [X beyond s in the direction of rounding]: e > 0 for RTP, e < 0 for RTN
+    pi = np.greater(e, 0.0) if rnd is UP else np.less(e, 0.0)
+    t = np.bitwise_xor(neg, pi)
+    np.subtract(t, neg, out=t)                      # +pi on positive lanes, -pi on negative
+    if rnd is UP:
+        # add mask + pi on positive lanes (magnitude up), -pi on negative lanes (down)
+        if g.sh:
+            u = np.bitwise_and(neg, g.mask)
+            np.bitwise_xor(u, g.mask, out=u)        # mask on positive lanes
+            np.add(t, u, out=t)
+        np.add(t, bs, out=t)
+    else:
+        # add -pi on positive lanes (magnitude down), mask + pi on negative lanes (up)
+        if g.sh:
+            u = np.bitwise_and(neg, g.mask)         # mask on negative lanes
+            np.subtract(u, t, out=t)
+        else:
+            np.negative(t, out=t)
+        np.add(t, bs, out=t)
+    if g.sh:
+        np.bitwise_and(t, g.notmask, out=t)
+    return t
 
 
-def _fix(out: np.ndarray, hard: np.ndarray, fn, *arrays) -> np.ndarray:
+def _fix(out: np.ndarray, hard: np.ndarray | None, fn, *arrays) -> np.ndarray:
     """Recompute the lanes ``hard`` with the general path ``fn`` (if there are any)."""
-    if hard.any():
+    if hard is not None and hard.any():
         idx = np.flatnonzero(hard)
         shape = out.shape
         flat = out.reshape(-1)
@@ -459,7 +525,7 @@ class NumpyArith(Arith):
     def convert(self, x: NIn, *, rnd: Round) -> NVal:
         if not isinstance(x, NIn):
             raise TypeError("convert() takes a raw input (ar.input(x)), not a format value")
-        key = (self.fmt, self._fd_cvt, rnd, self._general)
+        key = (self._g, self._fd_cvt, rnd, self._general)
         hit = x._cache.get(key)
         if hit is None:
             hit = x._cache[key] = self._convert(x, rnd)
@@ -471,16 +537,34 @@ class NumpyArith(Arith):
             return _general_convert(g, a, rnd, self._fd_cvt)
         if g.binary64:
             return np.array(a, F64)                  # every binary64 is a value: exact
-        bs = np.ascontiguousarray(a).view(I64)
-        out = _as_result(_k_exact(g, bs, rnd))
-        if g.ieee64:
-            # one grid from 0 to inf in pattern space: only NaN needs care (a carry from
-            # an all-ones payload would reach the sign bit); NaN stays NaN
-            nan = np.isnan(a)
-            if nan.any():
-                out[nan] = np.nan
-            return out
-        hard = _outside(bs, g.range_exact)
+        # shared by the directions of one input: the pattern, the negative lanes' mask
+        # and the lanes the fast formula cannot take
+        pre = x._cache.get(g)
+        if pre is None:
+            a = np.ascontiguousarray(a)             # one gather of a strided column
+            bs = a.view(I64)
+            neg_mask = np.right_shift(bs, 63)
+            np.bitwise_and(neg_mask, g.mask, out=neg_mask)   # mask on negative lanes
+            if g.ieee64:
+                # one grid from 0 to inf in pattern space: only NaN needs care (a carry
+                # from an all-ones payload would reach the sign bit)
+                hard = None if not np.isnan(a.max() if a.size else 0.0) else np.isnan(a)
+            else:
+                hard = _hard_lanes(bs, g.range_exact, zero_ok=True)   # +-0 is exact
+            pre = x._cache[g] = (bs, neg_mask, hard)
+        bs, neg_mask, hard = pre
+        a = bs.view(F64)
+        if g.sh == 0:
+            out = np.array(a, F64)                   # M = 52: exact inside the range
+        elif rnd is NEAREST:
+            out = _as_result(_k_exact(g, bs, rnd))
+        else:
+            # truncating the pattern rounds the magnitude toward zero; adding mask first
+            # rounds it away: RTN adds it on negative lanes, RTP on positive lanes
+            t = np.bitwise_xor(neg_mask, g.mask) if rnd is UP else neg_mask.copy()
+            np.add(t, bs, out=t)
+            np.bitwise_and(t, g.notmask, out=t)
+            out = _as_result(t)
         return _fix(out, hard, lambda v: _general_convert(g, v, rnd, self._fd_cvt), a)
 
     # --- sub --------------------------------------------------------------------------------
@@ -492,7 +576,8 @@ class NumpyArith(Arith):
             # RTN(a - b) = -RTP(b - a): also the IEEE signs of exact zeros (x - x = -0 under
             # RTN; (-0) - (+0) = -0), the FTZ flush (RTN of a tiny negative -> -2^emin) and
             # overflow (RTN of a positive overflow -> +Omega) mirror those of RTP.
-            return NVal(np.negative(self._sub(y, x, UP)))
+            out = self._sub(y, x, UP)
+            return NVal(np.negative(out, out=out))
         return NVal(self._sub(x, y, rnd))
 
     def _sub(self, x: np.ndarray, y: np.ndarray, rnd: Round) -> np.ndarray:
@@ -500,20 +585,18 @@ class NumpyArith(Arith):
         with np.errstate(all="ignore"):
             s, e = _two_sum(x, y)
             if g.binary64 and rnd is NEAREST:
-                out = s                              # fl64 is the format's RNE, zeros too
-                hard = np.zeros(1, bool)
+                return s                             # fl64 is the format's RNE, zeros too
+            bs = s.view(I64)
+            out = s if g.sh == 0 and rnd is NEAREST else _as_result(_k_sticky(g, bs, e, rnd))
+            if g.ieee64:
+                # the grid is uniform from 0 to inf (zeros and subnormals included; an exact
+                # zero has e = 0 and keeps numpy's RNE/RTP sign); e is not finite exactly
+                # when an operand is NaN/inf, fl(x - y) overflows, or TwoSum's s - x
+                # overflows (M = 52 near DBL_MAX)
+                hard = _nonfinite_lanes(e)
             else:
-                bs = s.view(I64)
-                out = _as_result(_k_sticky(g, bs, e, rnd)) if g.sh or rnd is not NEAREST \
-                    else s
-                if g.ieee64:
-                    # the grid is uniform from 0 to inf (zeros and subnormals included; an
-                    # exact zero has e = 0 and keeps numpy's RNE/RTP sign); e is not finite
-                    # exactly when an operand is NaN/inf, fl(x - y) overflows, or TwoSum's
-                    # s - x overflows (M = 52 near DBL_MAX)
-                    hard = ~np.isfinite(e)
-                else:
-                    hard = _outside(bs, g.range_sticky)
+                # an exact zero (x - x) has e = 0 and numpy's RNE/RTP sign: exact
+                hard = _hard_lanes(bs, g.range_sticky, zero_ok=True)
         return _fix(out, hard, lambda p, q: _general_sub(g, p, q, rnd, self._fd_ops), x, y)
 
     # --- mul --------------------------------------------------------------------------------
@@ -522,37 +605,55 @@ class NumpyArith(Arith):
         if self._general:
             return NVal(_general_mul(g, x, y, rnd, self._fd_ops, self._zti))
         gen = lambda p, q: _general_mul(g, p, q, rnd, self._fd_ops, self._zti)  # noqa: E731
+        if g.binary64 and rnd is NEAREST:
+            # fl64 is the format's RNE (gradual underflow, §7.4 overflow, signs); only
+            # 0 * inf may differ (zero_times_inf = zero), and it is NaN here
+            with np.errstate(all="ignore"):
+                s = np.multiply(x, y)
+            return NVal(_fix(s, _nonfinite_lanes(s), gen, x, y) if self._zti == "zero" else s)
+        s, e, hard = self._product(a, b)
+        bs = s.view(I64)
+        if e is None:
+            out = _as_result(_k_exact(g, bs, rnd))       # p <= 26: s is the exact product
+        elif g.sh == 0 and rnd is NEAREST:
+            out = s.copy()
+        else:
+            out = _as_result(_k_sticky(g, bs, e, rnd))
+        return NVal(_fix(out, hard, gen, x, y))
+
+    def _product(self, a: NVal, b: NVal) -> tuple[np.ndarray, np.ndarray | None, Any]:
+        """fl(a*b), its exact error (None: the product is exact) and the lanes the fast
+        formulas cannot take. Cached on the operands: a test rounds one product in both
+        directions (sub2 * idUP for t_far and t_near, sub1 * idLOW likewise)."""
+        g = self._g
+        memo = a.memo()
+        hit = memo.get((g, id(b)))
+        if hit is None:
+            hit = b.memo().get((g, id(a)))
+        if hit is not None and (hit[0] is b or hit[0] is a):
+            return hit[1:]
         with np.errstate(all="ignore"):
-            s = np.multiply(x, y)
+            s = np.multiply(a.a, b.a)
             bs = s.view(I64)
-            if g.binary64 and rnd is NEAREST:
-                # fl64 is the format's RNE (gradual underflow, §7.4 overflow, signs); only
-                # 0 * inf may differ (zero_times_inf = zero), and it is NaN here
-                return NVal(_fix(s, np.isnan(s), gen, x, y) if self._zti == "zero" else s)
             if g.exact_products:
                 # p <= 26: the product of two format values is exact in binary64 unless it
                 # under- or overflows binary64 (E = 10, 11), which the range excludes
-                out = _as_result(_k_exact(g, bs, rnd))
-                hard = _outside(bs, g.range_exact)
+                e = None
+                hard = _hard_lanes(bs, g.range_exact, zero_ok=g.zero_products_exact)
             else:
                 # p >= 27: Dekker's TwoProduct with a bit-pattern split (hi keeps 26 bits,
                 # rounded; |lo| <= 2^26 units, so every partial product is exact)
-                e = _two_prod_split(x, y, s)
-                if rnd is DOWN:
-                    # RTN(X) = -RTP(-X): the sign of a product's zero is the xor either way
-                    out = _as_result(_k_sticky(g, np.negative(s).view(I64), np.negative(e), UP))
-                    np.negative(out, out=out)
-                else:
-                    out = _as_result(_k_sticky(g, bs, e, rnd)) if g.sh or rnd is not NEAREST \
-                        else s
+                e = _dekker_error(a.split(), b.split(), s)
                 if g.e11:
                     # [2^-900, 2^1000) lies inside the normal range of E = 11 (both modes);
                     # a split of an operand near DBL_MAX overflows and leaves e non-finite
-                    hard = _outside(bs, g.range_dekker11)
-                    hard |= ~np.isfinite(e)
+                    hard = _hard_lanes(bs, g.range_dekker11)
+                    bad = _nonfinite_lanes(e)
+                    hard = bad if hard is None else hard if bad is None else hard | bad
                 else:
-                    hard = _outside(bs, g.range_sticky)
-        return NVal(_fix(out, hard, gen, x, y))
+                    hard = _hard_lanes(bs, g.range_sticky, zero_ok=g.zero_products_exact)
+        memo[(g, id(b))] = (b, s, e, hard)
+        return s, e, hard
 
     # --- the rest of the basis: one numpy call each ------------------------------------------
     def neg(self, a: NVal) -> NVal:
@@ -626,21 +727,14 @@ class NumpyArith(Arith):
         return NVal(_zero_tie(out, x, y))
 
 
-def _two_prod_split(x: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """The exact error e = x*y - p of p = fl(x*y) (Dekker), splitting by bit patterns.
+def _dekker_error(xs: tuple[np.ndarray, np.ndarray], ys: tuple[np.ndarray, np.ndarray],
+                  p: np.ndarray) -> np.ndarray:
+    """The exact error e = x*y - p of p = fl(x*y) (Dekker), from the splits of x and y.
 
-    hi = the pattern rounded (ties away) to a multiple of 2^27 units: <= 26 significant
-    bits; lo = x - hi exact with |lo| <= 2^26 units. Valid when no partial product under-
-    or overflows (the caller's range check).
+    Valid when no partial product under- or overflows (the caller's range check).
     """
-    xh = np.add(x.view(I64), I64(1 << 26))
-    np.bitwise_and(xh, I64(~((1 << 27) - 1)), out=xh)
-    xh = xh.view(F64)
-    xl = np.subtract(x, xh)
-    yh = np.add(y.view(I64), I64(1 << 26))
-    np.bitwise_and(yh, I64(~((1 << 27) - 1)), out=yh)
-    yh = yh.view(F64)
-    yl = np.subtract(y, yh)
+    xh, xl = xs
+    yh, yl = ys
     e = np.multiply(xh, yh)
     np.subtract(e, p, out=e)
     t = np.multiply(xh, yl)
