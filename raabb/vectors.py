@@ -204,37 +204,41 @@ def load(path: str | pathlib.Path) -> Vectors:
 
 
 def _load_npz(path: pathlib.Path, src: str) -> Vectors:
+    with open(path, "rb") as fh:
+        try:
+            z = np.load(fh, allow_pickle=False)
+        except Exception as e:  # numpy raises several types for a corrupt archive
+            raise InvalidVectors(f"not a readable .npz archive ({type(e).__name__}: {e})",
+                                 source=src) from None
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise InvalidVectors("not an .npz archive (a bare .npy array?)", source=src)
+        with z:
+            arrays: dict[str, np.ndarray] = {}
+            for f in FIELDS:
+                arrays[f] = _npz_array(z, f, src, arrays.get(FIELDS[0]))
+            return Vectors(**arrays)
+
+
+def _npz_array(z: Any, f: str, src: str, first: np.ndarray | None) -> np.ndarray:
+    """Array f of the archive, checked for presence, dtype, shape and (against the first
+    array) row count."""
+    if f not in z.files:
+        raise InvalidVectors(f"array {f!r} is missing (the file has "
+                             f"{', '.join(z.files) or 'no arrays'})", field=f, source=src)
     try:
-        z = np.load(path, allow_pickle=False)
-    except Exception as e:  # numpy raises several types for a corrupt archive
-        raise InvalidVectors(f"not a readable .npz archive ({type(e).__name__}: {e})",
-                             source=src) from None
-    if not isinstance(z, np.lib.npyio.NpzFile):
-        raise InvalidVectors("not an .npz archive (a bare .npy array?)", source=src)
-    with z:
-        arrays = {}
-        n = None
-        for f in FIELDS:
-            if f not in z.files:
-                raise InvalidVectors(f"array {f!r} is missing (the file has "
-                                     f"{', '.join(z.files) or 'no arrays'})", field=f, source=src)
-            try:
-                a = z[f]
-            except Exception as e:  # a truncated member
-                raise InvalidVectors(f"array cannot be read ({type(e).__name__}: {e})",
-                                     field=f, source=src) from None
-            want = np.dtype(bool) if f == "parallel" else np.dtype(np.float64)
-            if a.dtype != want:
-                raise InvalidVectors(f"dtype is {a.dtype}; it must be {want}", field=f, source=src)
-            if a.ndim != 2 or a.shape[1] != 3:
-                raise InvalidVectors(f"shape is {a.shape}; it must be (n, 3)", field=f, source=src)
-            if n is None:
-                n = a.shape[0]
-            elif a.shape[0] != n:
-                raise InvalidVectors(f"has {a.shape[0]} rows but {FIELDS[0]} has {n}",
-                                     field=f, source=src)
-            arrays[f] = a
-    return Vectors(**arrays)
+        a = z[f]
+    except Exception as e:  # a truncated or corrupt member
+        raise InvalidVectors(f"array cannot be read ({type(e).__name__}: {e})",
+                             field=f, source=src) from None
+    want = np.dtype(bool) if f == "parallel" else np.dtype(np.float64)
+    if a.dtype != want:
+        raise InvalidVectors(f"dtype is {a.dtype}; it must be {want}", field=f, source=src)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise InvalidVectors(f"shape is {a.shape}; it must be (n, 3)", field=f, source=src)
+    if first is not None and a.shape[0] != first.shape[0]:
+        raise InvalidVectors(f"has {a.shape[0]} rows but {FIELDS[0]} has {first.shape[0]}",
+                             field=f, source=src)
+    return a
 
 
 def _load_text(path: pathlib.Path, src: str) -> Vectors:
