@@ -422,6 +422,24 @@ def test_values_refuse_python_truth_and_operators():
         v < v  # noqa: B018
 
 
+def test_memoised_products_and_conversions_are_exact():
+    """Reusing one NVal pair (both orders, every direction) or one NIn across two formats
+    gives the same bits as fresh operands: the memos are keyed by format and operand."""
+    rng = rng_for("memo")
+    fa, fb = Format(8, 23), Format(11, 30)
+    a, b = st.operand_pairs(Format(8, 23), rng, 2000)
+    x = st.binary64_inputs(fa, rng, 2000)
+    va, vb, xin = NVal(a), NVal(b), NIn(x)
+    for fmt in (fa, fb, fa):
+        ar = NumpyArith(fmt)
+        for rnd in (Round.UP, Round.DOWN, Round.NEAREST, Round.UP):
+            for p, q in ((va, vb), (vb, va)):
+                assert_same(ar.mul(p, q, rnd=rnd).a, ar.mul(NVal(p.a), NVal(q.a), rnd=rnd).a,
+                            f"mul {fmt} {rnd}", p.a, q.a)
+            assert_same(ar.convert(xin, rnd=rnd).a, ar.convert(NIn(x), rnd=rnd).a,
+                        f"convert {fmt} {rnd}", x)
+
+
 def test_capabilities_and_contract():
     """The class declares its capabilities; convert takes only raw inputs; to_numpy gives
     a bool array; conversions of one input are cached per direction."""

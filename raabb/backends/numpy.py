@@ -420,6 +420,21 @@ def _k_exact(g: _Grid, bs: np.ndarray, rnd: Round) -> np.ndarray:
     return t
 
 
+def _k_directed(g: _Grid, bs: np.ndarray, neg_mask: np.ndarray, rnd: Round) -> np.ndarray:
+    """RTP/RTN of exact values, given ``neg_mask`` = mask on negative lanes, 0 elsewhere.
+
+    Truncating the pattern rounds the magnitude toward zero; adding mask first rounds it
+    away: RTN adds it on negative lanes, RTP on positive lanes. Signed zeros stay.
+    """
+    if rnd is UP:
+        t = np.bitwise_xor(neg_mask, g.mask)
+        np.add(t, bs, out=t)
+    else:
+        t = np.add(neg_mask, bs)
+    np.bitwise_and(t, g.notmask, out=t)
+    return t
+
+
 def _k_sticky(g: _Grid, bs: np.ndarray, e: np.ndarray, rnd: Round) -> np.ndarray:
     """Round X = s + e (s = fl(X), patterns ``bs``; e exact, |e| <= ulp(s)/2) to the grid
     with step 2^sh.
@@ -559,12 +574,7 @@ class NumpyArith(Arith):
         elif rnd is NEAREST:
             out = _as_result(_k_exact(g, bs, rnd))
         else:
-            # truncating the pattern rounds the magnitude toward zero; adding mask first
-            # rounds it away: RTN adds it on negative lanes, RTP on positive lanes
-            t = np.bitwise_xor(neg_mask, g.mask) if rnd is UP else neg_mask.copy()
-            np.add(t, bs, out=t)
-            np.bitwise_and(t, g.notmask, out=t)
-            out = _as_result(t)
+            out = _as_result(_k_directed(g, bs, neg_mask, rnd))
         return _fix(out, hard, lambda v: _general_convert(g, v, rnd, self._fd_cvt), a)
 
     # --- sub --------------------------------------------------------------------------------
@@ -611,27 +621,36 @@ class NumpyArith(Arith):
             with np.errstate(all="ignore"):
                 s = np.multiply(x, y)
             return NVal(_fix(s, _nonfinite_lanes(s), gen, x, y) if self._zti == "zero" else s)
-        s, e, hard = self._product(a, b)
+        entry = self._product(a, b)
+        s, e, hard = entry[1:4]
         bs = s.view(I64)
-        if e is None:
-            out = _as_result(_k_exact(g, bs, rnd))       # p <= 26: s is the exact product
+        if e is None and rnd is not NEAREST:
+            # p <= 26: s is the exact product; the negative lanes' mask is shared by the
+            # two directions a product is usually rounded in
+            if entry[4] is None:
+                entry[4] = np.bitwise_and(np.right_shift(bs, 63), g.mask)
+            out = _as_result(_k_directed(g, bs, entry[4], rnd))
+        elif e is None:
+            out = _as_result(_k_exact(g, bs, rnd))
         elif g.sh == 0 and rnd is NEAREST:
             out = s.copy()
         else:
             out = _as_result(_k_sticky(g, bs, e, rnd))
         return NVal(_fix(out, hard, gen, x, y))
 
-    def _product(self, a: NVal, b: NVal) -> tuple[np.ndarray, np.ndarray | None, Any]:
-        """fl(a*b), its exact error (None: the product is exact) and the lanes the fast
-        formulas cannot take. Cached on the operands: a test rounds one product in both
-        directions (sub2 * idUP for t_far and t_near, sub1 * idLOW likewise)."""
+    def _product(self, a: NVal, b: NVal) -> list:
+        """[b, fl(a*b), its exact error (None: the product is exact), the lanes the fast
+        formulas cannot take, the negative lanes' mask (filled by mul)]. Cached on the
+        operands: a test rounds one product in both directions (sub2 * idUP for t_far and
+        t_near, sub1 * idLOW likewise)."""
         g = self._g
         memo = a.memo()
-        hit = memo.get((g, id(b)))
-        if hit is None:
-            hit = b.memo().get((g, id(a)))
-        if hit is not None and (hit[0] is b or hit[0] is a):
-            return hit[1:]
+        hit = memo.get((g, id(b)))                  # the entry keeps b alive: ids are unique
+        if hit is not None and hit[0] is b:
+            return hit
+        hit = b.memo().get((g, id(a)))              # a * b after b * a
+        if hit is not None and hit[0] is a:
+            return hit
         with np.errstate(all="ignore"):
             s = np.multiply(a.a, b.a)
             bs = s.view(I64)
@@ -652,8 +671,8 @@ class NumpyArith(Arith):
                     hard = bad if hard is None else hard if bad is None else hard | bad
                 else:
                     hard = _hard_lanes(bs, g.range_sticky, zero_ok=g.zero_products_exact)
-        memo[(g, id(b))] = (b, s, e, hard)
-        return s, e, hard
+        entry = memo[(g, id(b))] = [b, s, e, hard, None]
+        return entry
 
     # --- the rest of the basis: one numpy call each ------------------------------------------
     def neg(self, a: NVal) -> NVal:
