@@ -422,6 +422,34 @@ def test_values_refuse_python_truth_and_operators():
         v < v  # noqa: B018
 
 
+@pytest.mark.parametrize("fmt", [Format(8, 7), Format(11, 52), Format(10, 40, "ftz")], ids=fmt_id)
+def test_constants_and_broadcasting(fmt):
+    """sub, mul and convert on 0-d operands (constants, scalar inputs), alone or against
+    vectors, equal the gmpy2 model and keep the broadcast shape."""
+    rng = rng_for("shapes", fmt)
+    a, b = st.operand_pairs(fmt, rng, 60)
+    ar = NumpyArith(fmt)
+    for rnd in Round:
+        for op in ("sub", "mul"):
+            f = getattr(ar, op)
+            for i in range(0, len(a), 7):
+                got = f(ar.const(a[i]), ar.const(b[i]), rnd=rnd).a
+                assert got.shape == ()
+                ref = mpfr_binop(fmt, DEFAULT, op, a[i:i + 1], b[i:i + 1], rnd)
+                assert_same(got.reshape(1), ref, f"{op} const {fmt} {rnd}", a[i:i + 1], b[i:i + 1])
+            got = f(ar.const(a[0]), NVal(b), rnd=rnd).a
+            assert_same(got, mpfr_binop(fmt, DEFAULT, op, np.full(len(b), a[0]), b, rnd),
+                        f"{op} const-vector {fmt} {rnd}", b)
+            got = f(NVal(a), ar.const(b[1]), rnd=rnd).a
+            assert_same(got, mpfr_binop(fmt, DEFAULT, op, a, np.full(len(a), b[1]), rnd),
+                        f"{op} vector-const {fmt} {rnd}", a)
+        for v in (0.1, -3e-300, 1e300, -0.0):
+            got = ar.convert(ar.input(v), rnd=rnd).a
+            assert got.shape == ()
+            assert_same(got.reshape(1), mpfr_convert(fmt, DEFAULT, np.array([v]), rnd),
+                        f"convert scalar {fmt} {rnd}", np.array([v]))
+
+
 def test_memoised_products_and_conversions_are_exact():
     """Reusing one NVal pair (both orders, every direction) or one NIn across two formats
     gives the same bits as fresh operands: the memos are keyed by format and operand."""

@@ -117,7 +117,7 @@ class NVal(StrictValue):
         memo = self.memo()
         hit = memo.get("split")
         if hit is None:
-            hi = np.add(self.a.view(I64), I64(1 << 26))
+            hi = np.add(self.a.view(I64), I64(1 << 26), out=np.empty(self.a.shape, I64))
             np.bitwise_and(hi, I64(~((1 << 27) - 1)), out=hi)
             hi = hi.view(F64)
             with np.errstate(all="ignore"):
@@ -548,6 +548,8 @@ class NumpyArith(Arith):
 
     def _convert(self, x: NIn, rnd: Round) -> np.ndarray:
         g, a = self._g, x.a
+        if a.ndim == 0:                              # a scalar input: as a 1-vector
+            return self._convert(NIn(a.reshape(1)), rnd).reshape(())
         if self._general:
             return _general_convert(g, a, rnd, self._fd_cvt)
         if g.binary64:
@@ -580,6 +582,8 @@ class NumpyArith(Arith):
     # --- sub --------------------------------------------------------------------------------
     def sub(self, a: NVal, b: NVal, *, rnd: Round) -> NVal:
         g, x, y = self._g, a.a, b.a
+        if x.ndim == 0 and y.ndim == 0:              # constants: as 1-vectors
+            return NVal(self.sub(NVal(x.reshape(1)), NVal(y.reshape(1)), rnd=rnd).a.reshape(()))
         if self._general:
             return NVal(_general_sub(g, x, y, rnd, self._fd_ops))
         if rnd is DOWN:
@@ -612,6 +616,8 @@ class NumpyArith(Arith):
     # --- mul --------------------------------------------------------------------------------
     def mul(self, a: NVal, b: NVal, *, rnd: Round) -> NVal:
         g, x, y = self._g, a.a, b.a
+        if x.ndim == 0 and y.ndim == 0:              # constants: as 1-vectors
+            return NVal(self.mul(NVal(x.reshape(1)), NVal(y.reshape(1)), rnd=rnd).a.reshape(()))
         if self._general:
             return NVal(_general_mul(g, x, y, rnd, self._fd_ops, self._zti))
         gen = lambda p, q: _general_mul(g, p, q, rnd, self._fd_ops, self._zti)  # noqa: E731
