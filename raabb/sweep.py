@@ -76,7 +76,7 @@ from raabb.vectors import SHARD_SIZE, Vectors
 
 SCHEMA = "raabb.sweep/1"
 #: vectors per chunk (a multiple of the shard size, so no shard is generated twice)
-DEFAULT_CHUNK = 2 * SHARD_SIZE
+DEFAULT_CHUNK = 8 * SHARD_SIZE
 #: vectors per numpy call inside a chunk (operands stay in cache: about 2x faster than
 #: whole chunks)
 BLOCK = 16384
@@ -107,7 +107,8 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float | None, float | None]:
     den = 1 + z * z / n
     center = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return max(0.0, center - half), min(1.0, center + half)
+    # the bounds are exactly 0 at k = 0 and 1 at k = n (rounding would leave a few ulps)
+    return (0.0 if k == 0 else max(0.0, center - half)), (1.0 if k == n else min(1.0, center + half))
 
 
 @functools.cache
@@ -483,6 +484,36 @@ def run_sweep(formats: Iterable[Format], algorithms: Iterable[Algorithm | str], 
                        elapsed=time.perf_counter() - t_start)
 
 
+@dataclasses.dataclass
+class CheckResult:
+    """``raabb check``: the counts of a sweep row and the per-vector decisions."""
+
+    row: Row
+    exact: np.ndarray
+    hit: np.ndarray
+
+    @property
+    def false_miss_rows(self) -> np.ndarray:
+        return np.flatnonzero(self.exact & ~self.hit)
+
+
+def check_vectors(alg: Algorithm | str, fmt: Format, vectors: Vectors,
+                  sem: Semantics = DEFAULT_SEMANTICS) -> CheckResult:
+    """Every vector through ``alg`` at ``fmt`` (numpy emulation) and the exact reference."""
+    if not isinstance(alg, Algorithm):
+        alg = algorithms_mod.get(alg)
+    t0 = time.process_time()
+    hit = _blocks(lambda w: _emulate(alg, fmt, w, sem), vectors)
+    seconds = time.process_time() - t0
+    exact = _blocks(exact_hits, vectors)
+    n, n_hits = len(vectors), int(exact.sum())
+    row = Row(alg.name, fmt.exp_bits, fmt.frac_bits, fmt.subnormals, n=n, true_hits=n_hits,
+              true_misses=n - n_hits, false_hits=int(np.count_nonzero(hit & ~exact)),
+              false_misses=int(np.count_nonzero(exact & ~hit)), emulated=n, seconds=seconds,
+              ops=count_ops(alg, fmt, sem), rtl=rtl_costs(alg.name, fmt))
+    return CheckResult(row, exact, hit)
+
+
 def _run_pool(tasks: list[_Task], jobs: int, merge: Callable[[dict], None],
               stop_requested: Callable[[], bool], done: Callable[[], int], n: int) -> None:
     """Run tasks on a process pool; merge results in task order (deterministic lists)."""
@@ -512,5 +543,6 @@ def _run_pool(tasks: list[_Task], jobs: int, merge: Callable[[dict], None],
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-__all__ = ["CSV_FIELDS", "DEFAULT_CHUNK", "FalseMisses", "Row", "SCHEMA", "SweepResult",
-           "plan_bounds", "run_sweep", "rtl_costs", "synthesis", "wilson"]
+__all__ = ["CSV_FIELDS", "CheckResult", "DEFAULT_CHUNK", "FalseMisses", "Row", "SCHEMA",
+           "SweepResult", "check_vectors", "plan_bounds", "run_sweep", "rtl_costs", "synthesis",
+           "wilson"]

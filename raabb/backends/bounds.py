@@ -144,6 +144,20 @@ def _where(m: Any, a: Any, b: Any) -> Any:
     return _blend(_mask(m), a, b)
 
 
+def _widen(x: Any, r: float, a: float, sign: float) -> Any:
+    """x + sign * (r|x| + a), in place on one temporary (this is the hot loop)."""
+    if np.ndim(x) == 0:
+        return x + sign * (r * abs(x) + a)
+    w = np.abs(x)
+    w *= r
+    w += a
+    if sign < 0:
+        np.subtract(x, w, out=w)
+    else:
+        w += x
+    return w
+
+
 def _or(p: Any, q: Any) -> Any:
     """p | q without an array pass when either is a constant."""
     if np.ndim(p) == 0:
@@ -241,13 +255,7 @@ class BoundsArith(Arith):
                     continue
                 # an inexact endpoint moves out by SLACK; the rounding error adds u|x| + eta
                 r, a = (SLACK, SLACK_ABS) if safe else (rel, ab)
-                w = np.abs(x)
-                w *= r
-                w += a
-                if sign < 0:
-                    np.subtract(x, w, out=w)     # x - (r|x| + a)
-                else:
-                    w += x                       # x + (r|x| + a)
+                w = _widen(x, r, a, sign)
                 if near_omega:
                     # beyond +-Omega_M0: monotonicity and round(+-Omega_M0) = +-Omega_M0
                     if sign < 0:
