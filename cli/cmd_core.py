@@ -1,10 +1,31 @@
-"""Core commands: ``raabb algorithms`` (and, from the core issue, sweep and check)."""
+"""Core commands: ``raabb algorithms``, ``raabb sweep`` and ``raabb check``.
+
+Thin: parse the options, call :mod:`raabb.sweep`, format the result. Bad input raises a
+:class:`~raabb.errors.RaabbError` that :func:`cli.common.handle_errors` prints as one
+``Error: ...`` line with exit code 2.
+
+Exit codes: 0 success; 1 ``raabb check`` found false misses; 2 bad input; 130 cancelled.
+"""
 
 from __future__ import annotations
 
+import csv
+import json
+import re
+import sys
+from typing import Any
+
 import click
+import numpy as np
 
 from raabb import algorithms
+from raabb import sweep as sweep_mod
+from raabb import vectors as vectors_mod
+from raabb.errors import InvalidParameter
+from raabb.formats import E_RANGE, M_RANGE, SUBNORMALS, Format
+
+from cli.common import (exp_list, formats_from, handle_errors, mant_list, semantics_from,
+                        semantics_options)
 
 
 @click.command("algorithms")
@@ -14,5 +35,290 @@ def algorithms_cmd() -> None:
         click.echo(f"{name:22s} {alg.summary}")
 
 
+# --- parsing helpers ---------------------------------------------------------------------------
+def int_arg(text: str, parameter: str, lo: int, hi: int, allowed: str | None = None) -> int:
+    """An integer option: ``1000000``, ``1_000_000`` or ``1e6``, within lo..hi."""
+    t = str(text).strip().replace("_", "")
+    value: int | None = None
+    if re.fullmatch(r"[+-]?\d+", t):
+        value = int(t)
+    elif re.fullmatch(r"\d+(\.\d+)?[eE]\d+", t):
+        mant, _, ex = t.lower().partition("e")
+        whole, _, frac = mant.partition(".")
+        if len(frac) <= int(ex):
+            value = int(whole + frac) * 10 ** (int(ex) - len(frac))
+    if value is None or not lo <= value <= hi:
+        raise InvalidParameter(parameter, allowed or f"an integer in {lo}..{hi}", text)
+    return value
+
+
+def subnormals_arg(text: str) -> str:
+    if text not in SUBNORMALS:
+        raise InvalidParameter("--subnormals", "one of " + ", ".join(SUBNORMALS), text)
+    return text
+
+
+def _fmt_rate(r: dict) -> str:
+    if r["false_hit_rate"] is None:
+        return "n/a (no true miss)"
+    return (f"{r['false_hit_rate']:.3e} [{r['false_hit_rate_lo']:.2e}, "
+            f"{r['false_hit_rate_hi']:.2e}]")
+
+
+def _fmt_rate_short(r: dict) -> str:
+    return "n/a" if r["false_hit_rate"] is None else f"{r['false_hit_rate']:.3e}"
+
+
+def _table(rows: list[dict]) -> str:
+    """The text table of sweep/check rows."""
+    head = ["algorithm", "format", "n", "true hits", "true misses", "false hits",
+            "false-hit rate [95% CI]", "false misses", "tests/s", "cvt/add/mul", "LUTs",
+            "period ns"]
+    body = []
+    for r in rows:
+        fmt = Format(r["exp_bits"], r["frac_bits"], r["subnormals"]).name
+        tps = r["tests_per_second"]
+        body.append([r["algorithm"], fmt, str(r["n"]), str(r["true_hits"]), str(r["true_misses"]),
+                     str(r["false_hits"]), _fmt_rate(r), str(r["false_misses"]),
+                     f"{tps:.3g}" if tps else "-",
+                     f"{r['ops_convert']}/{r['ops_add_sub']}/{r['ops_mul']}",
+                     "-" if r["slice_luts"] is None else str(r["slice_luts"]),
+                     "-" if r["min_period_ns"] is None else f"{r['min_period_ns']:.3f}"])
+    widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(head)]
+    right = {2, 3, 4, 5, 7, 8, 10, 11}
+
+    def line(cells: list[str]) -> str:
+        return "  ".join(c.rjust(w) if i in right else c.ljust(w)
+                         for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
+
+    return "\n".join([line(head), line(["-" * w for w in widths])] + [line(b) for b in body])
+
+
+def _csv_row(r: dict) -> dict:
+    out = dict(r)
+    out["false_miss_kinds"] = ";".join(f"{k}={v}" for k, v in r["false_miss_kinds"].items())
+    return {k: ("" if v is None else v) for k, v in out.items()}
+
+
+def _write_csv(rows: list[dict]) -> None:
+    w = csv.DictWriter(sys.stdout, fieldnames=list(sweep_mod.CSV_FIELDS), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow(_csv_row(r))
+
+
+def _vector_hex(v: vectors_mod.Vectors, i: int) -> str:
+    h = v.row_hex(i)
+    return (" ".join(h["origin"] + h["inv_dir"] + h["box_min"] + h["box_max"])
+            + " " + " ".join("1" if p else "0" for p in h["parallel"]))
+
+
+def plot_sweep(rows: list[dict], path: str) -> None:
+    """False-hit rate vs mantissa bits and vs LUTs (the paper's Fig. 8), one line per
+    (algorithm, E, subnormals); a zero rate is drawn at its 95 % upper bound (open marker)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["algorithm"], r["exp_bits"], r["subnormals"]), []).append(r)
+    fig, (ax_m, ax_l) = plt.subplots(1, 2, figsize=(12, 4.5))
+    any_luts = False
+    for (alg, e, sub), rs in groups.items():
+        rs = [r for r in rs if r["false_hit_rate"] is not None]
+        label = f"{alg} E={e}" + (" ftz" if sub == "ftz" else "")
+        pos = [r for r in rs if r["false_hits"] > 0]
+        zero = [r for r in rs if r["false_hits"] == 0]
+        (line,) = ax_m.plot([r["frac_bits"] for r in pos], [r["false_hit_rate"] for r in pos],
+                            "o-", label=label, markersize=4)
+        if zero:
+            ax_m.plot([r["frac_bits"] for r in zero], [r["false_hit_rate_hi"] for r in zero], "v",
+                      mfc="none", color=line.get_color(), markersize=5)
+        lut = [r for r in pos if r["slice_luts"] is not None]
+        if lut:
+            any_luts = True
+            ax_l.plot([r["slice_luts"] for r in lut], [r["false_hit_rate"] for r in lut], "o-",
+                      color=line.get_color(), label=label, markersize=4)
+            for r in lut:
+                ax_l.annotate(str(r["frac_bits"]), (r["slice_luts"], r["false_hit_rate"]),
+                              textcoords="offset points", xytext=(3, 3), fontsize=7)
+    for ax in (ax_m, ax_l):
+        ax.set_yscale("log")
+        ax.set_ylabel("false-hit rate (false hits / true misses)")
+        ax.grid(True, which="both", alpha=0.3)
+    ax_m.set_xlabel("mantissa bits M (wF)")
+    ax_m.set_title("false-hit rate vs precision (open: 95% upper bound of a zero)")
+    ax_l.set_xlabel("slice LUTs (authors' RTL, E = 11)")
+    ax_l.set_title("false-hit rate vs area" + ("" if any_luts else ": no RTL data for these rows"))
+    ax_m.legend(fontsize=8)
+    if any_luts:
+        ax_l.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# --- raabb sweep ---------------------------------------------------------------------------------
+@click.command("sweep")
+@click.option("--mant", default="1..23", show_default=True,
+              help=f"Fraction bits M (FloPoCo's wF), {M_RANGE[0]}..{M_RANGE[1]}: 10, 1..23, 4,10,23.")
+@click.option("--exp", "exp_", default="11", show_default=True,
+              help=f"Exponent bits E, {E_RANGE[0]}..{E_RANGE[1]}: 11 or 5,8,11.")
+@click.option("--algorithm", default="interval", show_default=True,
+              help="Comma-separated algorithms (see `raabb algorithms`) or path/to/file.py:function.")
+@click.option("--workload", default="uniform", show_default=True,
+              help="One of " + ", ".join(vectors_mod.WORKLOADS) + ".")
+@click.option("--n", "n_text", default="1000000", show_default=True,
+              help=f"Vectors per format, 1..{sweep_mod.N_MAX:.0e} (1e6 and 1_000_000 work).")
+@click.option("--seed", "seed_text", default="0", show_default=True, help="Workload seed, 0..2^64-1.")
+@click.option("--subnormals", default="ieee", show_default=True,
+              help="ieee (gradual underflow) or ftz (flush to zero, as FloPoCo).")
+@semantics_options
+@click.option("--jobs", "jobs_text", default="1", show_default=True,
+              help="Worker processes, 1..1024 (the numbers do not depend on it).")
+@click.option("--json", "as_json", is_flag=True, help="Print the raabb.sweep/1 JSON object.")
+@click.option("--csv", "as_csv", is_flag=True, help="Print the rows as CSV.")
+@click.option("--plot", type=str, default=None, help="Draw false-hit rate vs M and vs LUTs (PNG).")
+@click.option("--save-false-misses", type=str, default=None,
+              help="Write the false-miss vectors (first 1000 per row) to an .npz for replay "
+                   "with `raabb check`.")
+@click.option("--no-skip", is_flag=True,
+              help="Emulate every vector at every width (no bound-based skipping; same numbers).")
+@click.option("--chunk", "chunk_text", default=str(sweep_mod.DEFAULT_CHUNK), hidden=True)
+@handle_errors
+def sweep_cmd(mant: str, exp_: str, algorithm: str, workload: str, n_text: str, seed_text: str,
+              subnormals: str, jobs_text: str, as_json: bool, as_csv: bool, plot: str | None,
+              save_false_misses: str | None, no_skip: bool, chunk_text: str, **kw: Any) -> None:
+    """False hits and false misses per format and algorithm over a seeded workload.
+
+    The exact reference (rationals on the binary64 inputs) decides each vector once;
+    each format's test is emulated bit-exactly. The false-hit rate is false hits / true
+    misses, as in the paper, with a 95 % Wilson interval. --json prints a stable
+    object, schema "raabb.sweep/1" (fields: raabb/sweep.py).
+    """
+    sem = semantics_from(kw)
+    fmts = formats_from(mant_list(mant), exp_list(exp_), subnormals_arg(subnormals))
+    algs = algorithms.parse_list(algorithm)
+    vectors_mod.get_workload(workload)
+    n = int_arg(n_text, "--n", 1, sweep_mod.N_MAX, f"an integer in 1..{sweep_mod.N_MAX:.0e}"
+                .replace("e+", "e"))
+    seed = int_arg(seed_text, "--seed", 0, vectors_mod.SEED_MAX, "an integer in 0..2^64-1")
+    jobs = int_arg(jobs_text, "--jobs", 1, 1024)
+    chunk = int_arg(chunk_text, "--chunk", 1, 2**24)
+    if as_json and as_csv:
+        raise InvalidParameter("--json/--csv", "at most one of them", "both")
+    for opt, path, suffixes in (("--plot", plot, (".png",)),
+                                ("--save-false-misses", save_false_misses, (".npz",))):
+        if path is not None and not path.lower().endswith(suffixes):
+            raise InvalidParameter(opt, "a file name ending in " + "/".join(suffixes), path)
+
+    bar = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+        bar = tqdm(total=n, unit="vec", unit_scale=True, file=sys.stderr, leave=False,
+                   desc=f"sweep {len(fmts)} formats x {len(algs)} algorithms")
+
+    def progress(done: int, total: int) -> None:
+        if bar is not None:
+            bar.update(done - bar.n)
+
+    try:
+        res = sweep_mod.run_sweep(fmts, algs, workload, n, seed, sem, jobs=jobs, chunk=chunk,
+                                  skip=not no_skip, on_progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    doc = res.as_dict()
+    if save_false_misses:
+        k = res.save_false_misses(save_false_misses)
+        click.echo(f"saved {k} false-miss vectors to {save_false_misses}", err=True)
+    if plot:
+        plot_sweep(doc["rows"], plot)
+        click.echo(f"plot written to {plot}", err=True)
+    if as_json:
+        click.echo(json.dumps(doc, indent=2))
+        return
+    if as_csv:
+        _write_csv(doc["rows"])
+        return
+    click.echo(f"workload {workload}, n = {n}, seed {seed}; " + "; ".join(sem.describe(fmts[0]))
+               + ("" if res.skip else "; no skipping"))
+    click.echo(_table(doc["rows"]))
+    fm = [(r["algorithm"], Format(r["exp_bits"], r["frac_bits"], r["subnormals"]).name,
+           r["false_misses"], r["false_miss_kinds"]) for r in doc["rows"] if r["false_misses"]]
+    if fm:
+        click.echo(f"\nfalse misses in {len(fm)} rows:")
+        for alg, fmt, k, kinds in fm:
+            ks = (" (" + ", ".join(f"{a}: {b}" for a, b in kinds.items()) + ")") if kinds else ""
+            click.echo(f"  {alg} {fmt}: {k}{ks}")
+        if not save_false_misses:
+            click.echo("  keep the vectors with --save-false-misses FILE.npz; replay with raabb check")
+    click.echo(f"\n{res.elapsed:.1f} s")
+
+
+# --- raabb check ---------------------------------------------------------------------------------
+#: false misses printed by the text output (JSON and --results have them all)
+PRINT_CAP = 50
+
+
+@click.command("check")
+@click.argument("vectors", type=str)
+@click.option("--mant", required=True, help=f"Fraction bits M, {M_RANGE[0]}..{M_RANGE[1]}.")
+@click.option("--exp", "exp_", default="11", show_default=True,
+              help=f"Exponent bits E, {E_RANGE[0]}..{E_RANGE[1]}.")
+@click.option("--algorithm", default="interval", show_default=True,
+              help="An algorithm (see `raabb algorithms`) or path/to/file.py:function.")
+@click.option("--subnormals", default="ieee", show_default=True, help="ieee or ftz.")
+@semantics_options
+@click.option("--json", "as_json", is_flag=True, help="Print a raabb.check/1 JSON object.")
+@click.option("--results", type=str, default=None,
+              help="Write arrays exact and hit (bool, one per vector, file order) to an .npz.")
+@handle_errors
+def check_cmd(vectors: str, mant: str, exp_: str, algorithm: str, subnormals: str,
+              as_json: bool, results: str | None, **kw: Any) -> None:
+    """Run one format's test on a vector file (.npz or hex text; see raabb/vectors.py).
+
+    Prints the counts of a sweep row and every false miss (row index and the vector in
+    hex). Exits 1 if there is a false miss, 0 otherwise.
+    """
+    sem = semantics_from(kw)
+    fmt = Format(int_arg(exp_, "--exp", *E_RANGE), int_arg(mant, "--mant", *M_RANGE),
+                 subnormals_arg(subnormals))
+    alg = algorithms.get(algorithm)
+    if results is not None and not results.lower().endswith(".npz"):
+        raise InvalidParameter("--results", "a file name ending in .npz", results)
+    vec = vectors_mod.load(vectors)
+    res = sweep_mod.check_vectors(alg, fmt, vec, sem)
+    if results:
+        with open(results, "wb") as fh:
+            np.savez(fh, exact=res.exact, hit=res.hit)
+    fm = res.false_miss_rows
+    row = res.row.as_dict()
+    if as_json:
+        doc = {"schema": "raabb.check/1", "file": vectors, "format": fmt.as_dict(),
+               "algorithm": alg.name, "semantics": sem.as_dict(), **row,
+               "false_miss_rows": [{"row": int(i), **vec.row_hex(int(i))} for i in fm]}
+        click.echo(json.dumps(doc, indent=2))
+    else:
+        click.echo(f"{vectors}: {len(vec)} vectors, {alg.name} at {fmt.describe()}; "
+                   + "; ".join(sem.describe(fmt)))
+        click.echo(_table([row]))
+        if len(fm):
+            click.echo(f"\n{len(fm)} false misses (row: origin inv_dir box_min box_max parallel):")
+            for i in fm[:PRINT_CAP]:
+                click.echo(f"  {i}: {_vector_hex(vec, int(i))}")
+            if len(fm) > PRINT_CAP:
+                click.echo(f"  ... and {len(fm) - PRINT_CAP} more (all in --json and --results)")
+        else:
+            click.echo("\nno false misses")
+        if results:
+            click.echo(f"decisions written to {results}")
+    if len(fm):
+        sys.exit(1)
+
+
 def register(main: click.Group) -> None:
     main.add_command(algorithms_cmd)
+    main.add_command(sweep_cmd)
+    main.add_command(check_cmd)

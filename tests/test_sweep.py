@@ -173,7 +173,8 @@ def test_saved_false_misses_replay(tmp_path):
     path = tmp_path / "fm.npz"
     k = res.save_false_misses(path)
     v = V.load(path)
-    z = np.load(path)
+    with np.load(path) as f:
+        z = dict(f)
     assert k == len(v) == sum(len(f.index) for f in res.false_misses) > 0
     assert list(z["row_frac_bits"]) == [1, 2] and set(z["row"]) == {0, 1}
     assert set(z["kind"]) <= set(V.HARD_KINDS)
