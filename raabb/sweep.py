@@ -303,12 +303,10 @@ def _emulate(alg: Algorithm, fmt: Format, v: Vectors, sem: Semantics) -> np.ndar
     return decide(alg, fmt, v, sem)
 
 
-def _blocks(fn: Callable[[Vectors], Any], v: Vectors, idx: np.ndarray | None = None) -> Any:
-    """fn over v (or v[idx]) in blocks of :data:`BLOCK` vectors, results concatenated
-    (numpy is fastest on operands that stay in cache)."""
-    m = len(v) if idx is None else len(idx)
-    parts = [fn(v[s:s + BLOCK] if idx is None else v[idx[s:s + BLOCK]])
-             for s in range(0, m, BLOCK)]
+def _blocks(fn: Callable[[Vectors], Any], v: Vectors) -> Any:
+    """fn over v in blocks of :data:`BLOCK` vectors, results concatenated (numpy is
+    fastest on operands that stay in cache)."""
+    parts = [fn(v[s:s + BLOCK]) for s in range(0, len(v), BLOCK)]
     if parts and isinstance(parts[0], tuple):
         return tuple(np.concatenate(p) for p in zip(*parts))
     return np.concatenate(parts) if parts else np.zeros(0, bool)
@@ -335,7 +333,8 @@ def _run_task(task: _Task) -> dict[tuple[str, int, int, str], dict[str, Any]]:
         alg = _resolve(spec)
         for e, sub, widths in task.groups:
             plan = set(plan_bounds(widths)) if task.skip else set()
-            undecided = np.arange(n)
+            undecided = np.arange(n)      # and v_und = v[undecided], the vectors to emulate
+            v_und = v
             # vectors decided by the bound keep their decision: their counts are fixed
             fixed_false_hits = 0
             fixed_fm = np.zeros(0, np.intp)
@@ -344,12 +343,13 @@ def _run_task(task: _Task) -> dict[tuple[str, int, int, str], dict[str, Any]]:
                 t0 = time.process_time()
                 if m in plan and len(undecided):
                     # decided here: the same decision at every width >= m (bounds.py)
-                    d, h = _blocks(lambda w: decide_bounds(alg, fmt, w, task.sem), v, undecided)
+                    d, h = _blocks(lambda w: decide_bounds(alg, fmt, w, task.sem), v_und)
                     newly, h, ex = undecided[d], h[d], exact[undecided[d]]
                     fixed_false_hits += int(np.count_nonzero(h & ~ex))
                     fixed_fm = np.union1d(fixed_fm, newly[ex & ~h])
                     undecided = undecided[~d]
-                hit = _blocks(lambda w: _emulate(alg, fmt, w, task.sem), v, undecided)
+                    v_und = v_und[~d]
+                hit = _blocks(lambda w: _emulate(alg, fmt, w, task.sem), v_und)
                 seconds = time.process_time() - t0
                 ex = exact[undecided]
                 fm_idx = np.union1d(fixed_fm, undecided[ex & ~hit])
