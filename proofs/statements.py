@@ -16,8 +16,9 @@ y and z):
 
 * **A-miss**: an alive axis (exact: a parallel ray inside the slab, or t_far > 0) does not
   raise its miss flag.
-* **A-near** (*contract c*): on an alive axis, t_near is -inf or a finite value <= the exact
-  t_near (parallel: -inf); under the *weak* contract it may also be NaN.
+* **A-near** (*contract c*): on an alive axis, t_near is -inf or a finite value that is
+  <= the exact t_near or <= 0 (parallel: -inf or <= 0); under the *weak* contract it may
+  also be NaN.
 * **A-far** (*contract c*): on an alive axis, t_far is +inf or a finite value >= the exact
   t_far and > 0 (parallel: +inf); weak: or NaN.
 * **C** (*contract c*): for any three slabs meeting contract c whose exact intervals
@@ -101,8 +102,10 @@ class Query:
 
 
 def near_ok(t: AVal, e_near: Any, parallel: Any, contract: str) -> Any:
-    """The contract on t_near of an alive axis."""
-    ok = z3.Or(t.ninf, z3.And(z3.Not(parallel), t.finite, t.r <= e_near))
+    """The contract on t_near of an alive axis: -inf, or finite and either <= the exact
+    t_near or <= 0 (a t_near <= 0 cannot exclude a hit: the combine step needs t_max > 0
+    anyway; this lets a parallel axis give a t_near <= 0 instead of -inf)."""
+    ok = z3.Or(t.ninf, z3.And(t.finite, z3.Or(t.r <= 0, z3.And(z3.Not(parallel), t.r <= e_near))))
     return z3.Or(ok, t.nan) if contract == "weak" else ok
 
 
