@@ -11,7 +11,7 @@ Vectors are the ``uniform`` workload (origin and direction in [-1, 1]^3, box min
 does. Each timing is the best of ``--repeat`` runs. The numpy decisions are checked
 against the gmpy2 model on the sample before anything is timed.
 
-    python benchmarks/bench_estimator.py [--n 262144] [--chunk 32768] [--json out.json]
+    python benchmarks/bench_estimator.py [--n 262144] [--chunk 16384] [--json out.json]
 
 Targets (issue 2): >= 3 M tests/s per format on one core, within 10x of plain float64.
 """
@@ -84,7 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--algorithm", default="interval")
     ap.add_argument("--n", type=int, default=1 << 18, help="vectors per timed run")
-    ap.add_argument("--chunk", type=int, default=1 << 15, help="vectors per decide() call")
+    ap.add_argument("--chunk", type=int, default=1 << 14,
+                    help="vectors per decide() call (raabb.sweep uses 16384)")
     ap.add_argument("--repeat", type=int, default=5, help="timed runs; the best counts")
     ap.add_argument("--scalar-n", type=int, default=300, help="vectors for the gmpy2 model")
     ap.add_argument("--mant", default="4,10,23,52")
