@@ -1,0 +1,1 @@
+"""Scenes: ray workloads from real geometry (placeholder docstring, expanded below)."""
