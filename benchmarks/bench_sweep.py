@@ -50,7 +50,8 @@ def bench_sweep(n: int, alg: str, workload: str, repeat: int, jobs: int) -> dict
     full = [Format(11, m) for m in range(1, 53)]
     run_sweep(one, [alg], workload, min(n, 20000), 0)            # warm-up (imports, caches)
     t_one, _ = _best(lambda: run_sweep(one, [alg], workload, n, 0, jobs=jobs), repeat)
-    t_one_m1, _ = _best(lambda: run_sweep([Format(11, 1)], [alg], workload, n, 0, jobs=jobs), repeat)
+    t_one_m1, _ = _best(lambda: run_sweep([Format(11, 1)], [alg], workload, n, 0, jobs=jobs),
+                        repeat)
     t_skip, r_skip = _best(lambda: run_sweep(full, [alg], workload, n, 0, jobs=jobs), repeat)
     t_noskip, r_noskip = _best(lambda: run_sweep(full, [alg], workload, n, 0, jobs=jobs,
                                                  skip=False), 1)
@@ -99,7 +100,8 @@ def main() -> None:
         t = time.perf_counter()
         res = run_sweep([Format(11, m) for m in range(1, 24)], [a.algorithm], a.workload,
                         a.memory, 0, jobs=a.jobs)
-        print(json.dumps({"memory_run_n": a.memory, "jobs": a.jobs, "seconds": time.perf_counter() - t,
+        print(json.dumps({"memory_run_n": a.memory, "jobs": a.jobs,
+                          "seconds": time.perf_counter() - t,
                           "false_misses": res.total_false_misses()}))
         return
     doc = {"machine": {"python": platform.python_version(), "numpy": np.__version__,

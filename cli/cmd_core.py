@@ -5,6 +5,13 @@ Thin: parse the options, call :mod:`raabb.sweep`, format the result. Bad input r
 ``Error: ...`` line with exit code 2.
 
 Exit codes: 0 success; 1 ``raabb check`` found false misses; 2 bad input; 130 cancelled.
+
+JSON: ``raabb sweep --json`` prints the ``raabb.sweep/1`` object of
+:meth:`raabb.sweep.SweepResult.as_dict` (fields in the :mod:`raabb.sweep` docstring).
+``raabb check --json`` prints ``raabb.check/1``: ``schema``, ``file``, ``format``
+(exp_bits, frac_bits, subnormals), ``algorithm``, ``semantics``, every field of a sweep
+row, and ``false_miss_rows``: one object per false miss with its ``row`` (0-based, file
+order) and the vector's fields as ``float.hex()`` strings.
 """
 
 from __future__ import annotations
@@ -162,16 +169,19 @@ def plot_sweep(rows: list[dict], path: str) -> None:
 # --- raabb sweep ---------------------------------------------------------------------------------
 @click.command("sweep")
 @click.option("--mant", default="1..23", show_default=True,
-              help=f"Fraction bits M (FloPoCo's wF), {M_RANGE[0]}..{M_RANGE[1]}: 10, 1..23, 4,10,23.")
+              help=f"Fraction bits M (FloPoCo's wF), {M_RANGE[0]}..{M_RANGE[1]}: 10, 1..23, "
+                   "4,10,23.")
 @click.option("--exp", "exp_", default="11", show_default=True,
               help=f"Exponent bits E, {E_RANGE[0]}..{E_RANGE[1]}: 11 or 5,8,11.")
 @click.option("--algorithm", default="interval", show_default=True,
-              help="Comma-separated algorithms (see `raabb algorithms`) or path/to/file.py:function.")
+              help="Comma-separated algorithms (see `raabb algorithms`) or "
+                   "path/to/file.py:function.")
 @click.option("--workload", default="uniform", show_default=True,
               help="One of " + ", ".join(vectors_mod.WORKLOADS) + ".")
 @click.option("--n", "n_text", default="1000000", show_default=True,
               help=f"Vectors per format, 1..{sweep_mod.N_MAX:.0e} (1e6 and 1_000_000 work).")
-@click.option("--seed", "seed_text", default="0", show_default=True, help="Workload seed, 0..2^64-1.")
+@click.option("--seed", "seed_text", default="0", show_default=True,
+              help="Workload seed, 0..2^64-1.")
 @click.option("--subnormals", default="ieee", show_default=True,
               help="ieee (gradual underflow) or ftz (flush to zero, as FloPoCo).")
 @semantics_options
@@ -253,7 +263,8 @@ def sweep_cmd(mant: str, exp_: str, algorithm: str, workload: str, n_text: str, 
             ks = (" (" + ", ".join(f"{a}: {b}" for a, b in kinds.items()) + ")") if kinds else ""
             click.echo(f"  {alg} {fmt}: {k}{ks}")
         if not save_false_misses:
-            click.echo("  keep the vectors with --save-false-misses FILE.npz; replay with raabb check")
+            click.echo("  keep the vectors with --save-false-misses FILE.npz; replay them "
+                       "with raabb check")
     click.echo(f"\n{res.elapsed:.1f} s")
 
 

@@ -108,7 +108,9 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float | None, float | None]:
     center = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
     # the bounds are exactly 0 at k = 0 and 1 at k = n (rounding would leave a few ulps)
-    return (0.0 if k == 0 else max(0.0, center - half)), (1.0 if k == n else min(1.0, center + half))
+    lo = 0.0 if k == 0 else max(0.0, center - half)
+    hi = 1.0 if k == n else min(1.0, center + half)
+    return lo, hi
 
 
 @functools.cache
@@ -191,7 +193,8 @@ class Row:
              "true_hits": self.true_hits, "true_misses": self.true_misses,
              "false_hits": self.false_hits, "false_misses": self.false_misses,
              "false_hit_rate": self.false_hit_rate, "false_hit_rate_lo": lo,
-             "false_hit_rate_hi": hi, "false_miss_kinds": dict(sorted(self.false_miss_kinds.items())),
+             "false_hit_rate_hi": hi,
+             "false_miss_kinds": dict(sorted(self.false_miss_kinds.items())),
              "emulated": self.emulated, "seconds": self.seconds,
              "tests_per_second": (self.n / self.seconds) if self.seconds > 0 else None}
         d.update({f"ops_{k}": self.ops.get(k) for k in OP_KINDS})

@@ -446,7 +446,8 @@ def _graze(rng: np.random.Generator, m: int, corner: bool) -> Vectors:
 
 
 def _dyadic(rng: np.random.Generator, shape, bits: int = 6) -> np.ndarray:
-    return rng.integers(-(1 << bits), 1 << bits, shape).astype(np.float64) / 2.0 ** rng.integers(0, 5, shape)
+    num = rng.integers(-(1 << bits), 1 << bits, shape).astype(np.float64)
+    return num / 2.0 ** rng.integers(0, 5, shape)
 
 
 def _graze_exact(rng: np.random.Generator, m: int, corner: bool) -> Vectors:
@@ -616,7 +617,8 @@ def get_workload(name: str) -> Workload:
 
 
 def check_seed(seed: int) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= SEED_MAX:
+    if (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))
+            or not 0 <= seed <= SEED_MAX):
         raise InvalidParameter("--seed", f"an integer in 0..{SEED_MAX}", seed)
     return int(seed)
 

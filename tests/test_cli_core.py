@@ -28,7 +28,8 @@ def test_algorithms_lists_the_builtins():
 
 def test_sweep_text_table():
     """The default output is a table with one row per format and algorithm."""
-    r = run("sweep", "--mant", "1,10", "--exp", "11", "--algorithm", "interval,naive", "--n", "4000")
+    r = run("sweep", "--mant", "1,10", "--exp", "11", "--algorithm", "interval,naive",
+            "--n", "4000")
     assert r.exit_code == 0, r.output
     lines = r.output.splitlines()
     assert lines[0].startswith("workload uniform, n = 4000, seed 0")
@@ -96,7 +97,8 @@ def test_sweep_plot_and_false_miss_replay(tmp_path):
 
 def _write_case_file(tmp_path, suffix: str):
     case = next(c for c in CASES if c.name == "naive-m1-corner-graze-rne-shrinks-box")
-    v = V.Vectors.concat([V.generate("uniform", 20, 3), case.vectors(), V.generate("uniform", 5, 4)])
+    v = V.Vectors.concat([V.generate("uniform", 20, 3), case.vectors(),
+                          V.generate("uniform", 5, 4)])
     path = tmp_path / f"v{suffix}"
     V.save(path, v)
     return path, v

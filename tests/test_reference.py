@@ -31,7 +31,8 @@ def _near_ties(rng: np.random.Generator, m: int) -> V.Vectors:
     o = p - np.exp2(rng.uniform(-3, 3, (m, 1))) * d
     for _ in range(3):
         step = rng.integers(-1, 2, (m, 3))
-        o = np.where(step > 0, np.nextafter(o, np.inf), np.where(step < 0, np.nextafter(o, -np.inf), o))
+        o = np.where(step > 0, np.nextafter(o, np.inf),
+                     np.where(step < 0, np.nextafter(o, -np.inf), o))
     return V.Vectors(o, 1.0 / d, lo, hi, np.zeros((m, 3), bool))
 
 

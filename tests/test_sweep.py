@@ -81,7 +81,8 @@ def test_counts_add_up_and_match_check():
 @pytest.mark.parametrize("workload,emulated", [("uniform", 0.3), ("hard", 0.7)])
 def test_skipping_gives_identical_tables(workload, emulated):
     """--no-skip and width skipping give the same rows and the same false-miss vectors."""
-    fmts = [Format(11, m) for m in list(range(1, 13)) + [23, 52]] + [Format(5, m) for m in (2, 4, 8, 16)]
+    fmts = ([Format(11, m) for m in list(range(1, 13)) + [23, 52]]
+            + [Format(5, m) for m in (2, 4, 8, 16)])
     sem = Semantics(nan_minmax="propagate")
     a = S.run_sweep(fmts, ["interval", "naive"], workload, 15000, 4, sem, skip=True)
     b = S.run_sweep(fmts, ["interval", "naive"], workload, 15000, 4, sem, skip=False)
@@ -125,7 +126,7 @@ def test_progress_and_cancellation():
         S.run_sweep([Format(8, 4)], ["interval"], "uniform", 10000, 0, chunk=3000, should_stop=stop)
 
 
-# --- output -------------------------------------------------------------------------------------------
+# --- output -------------------------------------------------------------------------------
 REQUIRED = ("algorithm", "exp_bits", "frac_bits", "subnormals", "n", "true_hits", "true_misses",
             "false_hits", "false_misses", "false_hit_rate", "false_hit_rate_lo",
             "false_hit_rate_hi", "tests_per_second", "ops_add_sub", "ops_mul", "ops_compare",
@@ -207,7 +208,7 @@ def test_plan_bounds():
     assert S.plan_bounds([1, 2]) == []
 
 
-# --- hard: every false miss of interval is explained by special values -----------------------------
+# --- hard: every false miss of interval is explained by special values ---------------------
 def _events(alg, fmt: Format, sem: Semantics, v: V.Vectors, i: int) -> set[str]:
     """Special-value events in the gmpy2 trace of vector i: a NaN result, or (FTZ) a
     rounding that flushed a non-zero exact value to zero."""
@@ -250,3 +251,22 @@ def test_interval_false_misses_on_hard_are_special_values(sub, sem):
     clean = S.run_sweep(fmts, [alg, "robust"], "hard", 26000, 0, Semantics())
     assert all(r.false_misses == 0 for r in clean.rows if r.subnormals == "ieee"
                or r.algorithm == "robust")
+
+
+def test_plugin_algorithm_runs_in_worker_processes(tmp_path):
+    """A plug-in file:function sweeps the same with --jobs 2 as in-process, and as the
+    built-in it copies."""
+    path = tmp_path / "myslab.py"
+    path.write_text("from raabb.algorithms.naive import naive_axis\n\n"
+                    "def my_axis(ar, a):\n    \"\"\"naive, as a user's file\"\"\"\n"
+                    "    return naive_axis(ar, a)\n")
+    spec = f"{path}:my_axis"
+    fmts = [Format(8, m) for m in (1, 3)]
+    one = S.run_sweep(fmts, [spec], "uniform", 12000, 3, chunk=5000)
+    two = S.run_sweep(fmts, [spec], "uniform", 12000, 3, chunk=5000, jobs=2)
+    ref = S.run_sweep(fmts, ["naive"], "uniform", 12000, 3)
+    assert _rows(one) == _rows(two)
+    strip = [{k: v for k, v in r.items() if not k.startswith("ops_") and k != "algorithm"}
+             for r in _rows(one)]
+    assert strip == [{k: v for k, v in r.items() if not k.startswith("ops_") and k != "algorithm"}
+                     for r in _rows(ref)]

@@ -36,7 +36,8 @@ def test_file_round_trip_is_bit_exact(tmp_path, suffix):
 def test_text_form_allows_comments_and_blank_lines(tmp_path):
     """Comment lines, trailing comments and blank lines are not vectors."""
     path = tmp_path / "v.txt"
-    path.write_text("# a header\n\n0x0p+0 0x0p+0 0x0p+0  0x1p+0 0x1p+0 0x1p+0  0x1p+0 -0x1p+0 -0x1p+0"
+    path.write_text("# a header\n\n0x0p+0 0x0p+0 0x0p+0  0x1p+0 0x1p+0 0x1p+0  "
+                    "0x1p+0 -0x1p+0 -0x1p+0"
                     "  0x1p+1 0x1p+0 0x1p+0  0 0 0  # a hit\n")
     v = V.load(path)
     assert len(v) == 1 and v.row(0)["box_max"] == [2.0, 1.0, 1.0]
@@ -87,7 +88,8 @@ def test_bad_text_file_names_file_row_and_field(tmp_path, name, line, field, wor
 def test_parallel_axis_may_carry_any_non_nan_inv_dir(tmp_path):
     """inv_dir 0 or inf is valid on an axis whose parallel flag is set."""
     path = tmp_path / "v.txt"
-    path.write_text(_text_line(inv_dir=["0x0p+0", "inf", "0x1p+0"], parallel=["1", "1", "0"]) + "\n")
+    line = _text_line(inv_dir=["0x0p+0", "inf", "0x1p+0"], parallel=["1", "1", "0"])
+    path.write_text(line + "\n")
     assert len(V.load(path)) == 1
 
 
@@ -144,7 +146,8 @@ def test_validate_reports_the_lowest_bad_row_and_counts_the_rest():
     v.inv_dir[4, 0] = 0.0
     with pytest.raises(InvalidVectors) as e:
         v.validate("mem")
-    assert e.value.row == 4 and e.value.field == "inv_dir.x" and "1 more invalid row" in str(e.value)
+    assert e.value.row == 4 and e.value.field == "inv_dir.x"
+    assert "1 more invalid row" in str(e.value)
 
 
 # --- workloads ---------------------------------------------------------------------------------

@@ -345,7 +345,8 @@ class BoundsArith(Arith):
                     for x, y, p in corners:
                         xi, yi, pi = _at(x, i), _at(y, i), _at(p, i)
                         with np.errstate(all="ignore"):
-                            ex = mul_is_exact(xi, yi, pi) | (np.isinf(pi) & (np.isinf(xi) | np.isinf(yi)))
+                            inf_exact = np.isinf(pi) & (np.isinf(xi) | np.isinf(yi))
+                            ex = mul_is_exact(xi, yi, pi) | inf_exact
                         ok &= (pi != _at(bound, i)) | ex
                     return ok
                 return _on(m, on)
