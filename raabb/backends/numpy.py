@@ -58,6 +58,16 @@ SIGN = I64(-(1 << 63))            # the sign bit of a binary64 pattern
 ABS = I64((1 << 63) - 1)          # everything but the sign bit
 FRAC = I64((1 << 52) - 1)         # the 52 fraction bits
 _ONE = I64(1)
+
+
+def _k(v: Any, dtype: Any = I64) -> np.ndarray:
+    """A 0-d array constant: ufuncs take it faster than a Python or numpy scalar."""
+    return np.array(v, dtype=dtype)
+
+
+ABS_A, ONE_A, S63 = _k(ABS), _k(1), _k(63)
+ZERO_F = _k(0.0, F64)
+SPLIT_ADD, SPLIT_MASK = _k(1 << 26), _k(~((1 << 27) - 1))
 UP, DOWN, NEAREST = Round.UP, Round.DOWN, Round.NEAREST
 
 
@@ -117,8 +127,8 @@ class NVal(StrictValue):
         memo = self.memo()
         hit = memo.get("split")
         if hit is None:
-            hi = np.add(self.a.view(I64), I64(1 << 26), out=np.empty(self.a.shape, I64))
-            np.bitwise_and(hi, I64(~((1 << 27) - 1)), out=hi)
+            hi = np.add(self.a.view(I64), SPLIT_ADD, out=np.empty(self.a.shape, I64))
+            np.bitwise_and(hi, SPLIT_MASK, out=hi)
             hi = hi.view(F64)
             with np.errstate(all="ignore"):
                 hit = memo["split"] = (hi, np.subtract(self.a, hi))
@@ -171,6 +181,9 @@ class _Grid:
         self.mask = I64((1 << self.sh) - 1)
         self.notmask = I64(~((1 << self.sh) - 1))
         self.half_m1 = I64((1 << (self.sh - 1)) - 1) if self.sh else I64(0)
+        # the same as 0-d arrays, for the fast kernels
+        self.sh_a, self.mask_a, self.notmask_a = _k(self.sh), _k(self.mask), _k(self.notmask)
+        self.half_m1_a = _k(self.half_m1)
         self.omega = float(fmt.max_finite)
         self.min_normal = float(fmt.min_normal)
         self.q_min = float(fmt.min_subnormal)            # 2^(emin - M)
@@ -216,26 +229,26 @@ def _hard_lanes(bits: np.ndarray, rng: tuple[Any, Any], zero_ok: bool = False
     the least non-zero one.
     """
     lo, span = rng
-    t = np.bitwise_and(bits, ABS)
+    t = np.bitwise_and(bits, ABS_A)
     if t.size == 0:
         return None
-    np.subtract(t, _ONE, out=t)
-    top = int(t.max()) + 1                  # the largest magnitude
-    least = int(t.view(U64).min()) + 1      # the least non-zero magnitude (2^64: none)
-    zeros_fine = zero_ok or int(t.min()) >= 0
+    np.subtract(t, ONE_A, out=t)
+    top = int(np.maximum.reduce(t)) + 1                     # the largest magnitude
+    least = int(np.minimum.reduce(t.view(U64))) + 1         # least non-zero (2^64: none)
+    zeros_fine = zero_ok or int(np.minimum.reduce(t)) >= 0
     if zeros_fine and (least == 1 << 64 or (least >= lo and top - int(lo) < int(span))):
         return None
-    np.add(t, _ONE - lo, out=t)             # |bits| - lo
+    np.add(t, _k(_ONE - lo), out=t)         # |bits| - lo
     hard = np.greater_equal(t.view(U64), span)
     if zero_ok:
-        hard &= np.not_equal(np.bitwise_and(bits, ABS), 0)
+        hard &= np.not_equal(np.bitwise_and(bits, ABS_A), 0)
     return hard
 
 
 def _nonfinite_lanes(v: np.ndarray) -> np.ndarray | None:
     """The lanes holding inf or NaN, or None if there are none."""
     fin = np.isfinite(v)
-    return None if fin.all() else ~fin
+    return None if np.logical_and.reduce(fin, axis=None) else ~fin
 
 
 # --- the general path: every lane, every format --------------------------------------------
@@ -406,17 +419,17 @@ def _k_exact(g: _Grid, bs: np.ndarray, rnd: Round) -> np.ndarray:
     if g.sh == 0:
         return bs.copy()                            # M = 52: every binary64 in range is on it
     if rnd is NEAREST:
-        t = np.right_shift(bs, g.sh)
-        np.bitwise_and(t, _ONE, out=t)              # the last kept bit (ties to even)
-        np.add(t, g.half_m1, out=t)
+        t = np.right_shift(bs, g.sh_a)
+        np.bitwise_and(t, ONE_A, out=t)             # the last kept bit (ties to even)
+        np.add(t, g.half_m1_a, out=t)
         np.add(t, bs, out=t)
     else:
-        t = np.right_shift(bs, 63)                  # -1 for negative, 0 for positive
-        np.bitwise_and(t, g.mask, out=t)            # mask for negative lanes
+        t = np.right_shift(bs, S63)                 # -1 for negative, 0 for positive
+        np.bitwise_and(t, g.mask_a, out=t)          # mask for negative lanes
         if rnd is UP:
-            np.bitwise_xor(t, g.mask, out=t)        # RTP: away from zero for positive lanes
+            np.bitwise_xor(t, g.mask_a, out=t)      # RTP: away from zero for positive lanes
         np.add(t, bs, out=t)                        # RTN: away from zero for negative lanes
-    np.bitwise_and(t, g.notmask, out=t)
+    np.bitwise_and(t, g.notmask_a, out=t)
     return t
 
 
@@ -427,11 +440,11 @@ def _k_directed(g: _Grid, bs: np.ndarray, neg_mask: np.ndarray, rnd: Round) -> n
     away: RTN adds it on negative lanes, RTP on positive lanes. Signed zeros stay.
     """
     if rnd is UP:
-        t = np.bitwise_xor(neg_mask, g.mask)
+        t = np.bitwise_xor(neg_mask, g.mask_a)
         np.add(t, bs, out=t)
     else:
         t = np.add(neg_mask, bs)
-    np.bitwise_and(t, g.notmask, out=t)
+    np.bitwise_and(t, g.notmask_a, out=t)
     return t
 
 
@@ -447,46 +460,46 @@ def _k_sticky(g: _Grid, bs: np.ndarray, e: np.ndarray, rnd: Round) -> np.ndarray
     sub computes RTN as -RTP(b - a)).
     """
     if rnd is NEAREST:
-        nz = np.not_equal(e, 0.0)                   # the sticky bit
+        nz = np.not_equal(e, ZERO_F)                # the sticky bit
         t = np.bitwise_xor(e.view(I64), bs)
         dec = np.less(t, 0)                         # sign(e) != sign(s) ...
         np.logical_and(dec, nz, out=dec)            # ... and e != 0: |X| < |s|
         mp = np.subtract(bs, dec, dtype=I64)        # m'
-        np.right_shift(mp, g.sh, out=t)
-        np.bitwise_and(t, _ONE, out=t)              # the last kept bit of m'
+        np.right_shift(mp, g.sh_a, out=t)
+        np.bitwise_and(t, ONE_A, out=t)             # the last kept bit of m'
         np.bitwise_or(t, nz, out=t)                 # odd | sticky
-        np.add(t, g.half_m1, out=t)
+        np.add(t, g.half_m1_a, out=t)
         np.add(t, mp, out=t)
-        np.bitwise_and(t, g.notmask, out=t)
+        np.bitwise_and(t, g.notmask_a, out=t)
         return t
-    neg = np.right_shift(bs, 63)                    # sigma: -1 on negative lanes, else 0
+    neg = np.right_shift(bs, S63)                   # sigma: -1 on negative lanes, else 0
     # pi = [X beyond s in the direction of rounding]: e > 0 for RTP, e < 0 for RTN
-    pi = np.greater(e, 0.0) if rnd is UP else np.less(e, 0.0)
+    pi = (np.greater if rnd is UP else np.less)(e, ZERO_F).view(np.int8)
     t = np.bitwise_xor(neg, pi)
     np.subtract(t, neg, out=t)                      # +pi on positive lanes, -pi on negative
     if rnd is UP:
         # add mask + pi on positive lanes (magnitude up), -pi on negative lanes (down)
         if g.sh:
-            u = np.bitwise_and(neg, g.mask)
-            np.bitwise_xor(u, g.mask, out=u)        # mask on positive lanes
+            u = np.bitwise_and(neg, g.mask_a)
+            np.bitwise_xor(u, g.mask_a, out=u)      # mask on positive lanes
             np.add(t, u, out=t)
         np.add(t, bs, out=t)
     else:
         # add -pi on positive lanes (magnitude down), mask + pi on negative lanes (up)
         if g.sh:
-            u = np.bitwise_and(neg, g.mask)         # mask on negative lanes
+            u = np.bitwise_and(neg, g.mask_a)       # mask on negative lanes
             np.subtract(u, t, out=t)
         else:
             np.negative(t, out=t)
         np.add(t, bs, out=t)
     if g.sh:
-        np.bitwise_and(t, g.notmask, out=t)
+        np.bitwise_and(t, g.notmask_a, out=t)
     return t
 
 
 def _fix(out: np.ndarray, hard: np.ndarray | None, fn, *arrays) -> np.ndarray:
     """Recompute the lanes ``hard`` with the general path ``fn`` (if there are any)."""
-    if hard is not None and hard.any():
+    if hard is not None and np.logical_or.reduce(hard, axis=None):
         idx = np.flatnonzero(hard)
         shape = out.shape
         flat = out.reshape(-1)
@@ -560,12 +573,13 @@ class NumpyArith(Arith):
         if pre is None:
             a = np.ascontiguousarray(a)             # one gather of a strided column
             bs = a.view(I64)
-            neg_mask = np.right_shift(bs, 63)
-            np.bitwise_and(neg_mask, g.mask, out=neg_mask)   # mask on negative lanes
+            neg_mask = np.right_shift(bs, S63)
+            np.bitwise_and(neg_mask, g.mask_a, out=neg_mask)  # mask on negative lanes
             if g.ieee64:
                 # one grid from 0 to inf in pattern space: only NaN needs care (a carry
                 # from an all-ones payload would reach the sign bit)
-                hard = None if not np.isnan(a.max() if a.size else 0.0) else np.isnan(a)
+                hard = None if not np.isnan(np.maximum.reduce(a, axis=None, initial=0.0)) \
+                    else np.isnan(a)
             else:
                 hard = _hard_lanes(bs, g.range_exact, zero_ok=True)   # +-0 is exact
             pre = x._cache[g] = (bs, neg_mask, hard)
@@ -634,7 +648,7 @@ class NumpyArith(Arith):
             # p <= 26: s is the exact product; the negative lanes' mask is shared by the
             # two directions a product is usually rounded in
             if entry[4] is None:
-                entry[4] = np.bitwise_and(np.right_shift(bs, 63), g.mask)
+                entry[4] = np.bitwise_and(np.right_shift(bs, S63), g.mask_a)
             out = _as_result(_k_directed(g, bs, entry[4], rnd))
         elif e is None:
             out = _as_result(_k_exact(g, bs, rnd))
@@ -706,7 +720,7 @@ class NumpyArith(Arith):
         return NBool(np.isinf(a.a))
 
     def is_zero(self, a: NVal) -> NBool:
-        return NBool(np.equal(a.a, 0.0))             # true for -0 and +0
+        return NBool(np.equal(a.a, ZERO_F))          # true for -0 and +0
 
     def sign_bit(self, a: NVal) -> NBool:
         return NBool(np.signbit(a.a))                # the bit: -0 and negative NaN too
@@ -780,9 +794,9 @@ def _blend(c: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """
     if c.ndim == 0 or (x.ndim == 0 and y.ndim == 0):
         return np.where(c, x, y)
-    if not c.any():
+    if not np.logical_or.reduce(c):
         return y                                     # broadcasts like the full result
-    if c.all():
+    if np.logical_and.reduce(c):
         return x
     m = c.astype(I64)
     np.negative(m, out=m)
@@ -802,7 +816,7 @@ def _select_bool(c: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 def _zero_tie(out: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """On -0 vs +0 Arith's min/max return the first operand; np.fmax/maximum may not."""
-    z = np.equal(out, 0.0)
+    z = np.equal(out, ZERO_F)
     if z.any():
         shape = out.shape
         xb, yb = np.broadcast_to(x, shape), np.broadcast_to(y, shape)
