@@ -6,11 +6,12 @@ this: a ray that misses a parent box exactly misses every box below it). An inne
 has children ``left[k]`` and ``right[k]``; a leaf (``left[k] == -1``) holds the triangles
 ``order[first[k] : first[k] + count[k]]``. Node 0 is the root.
 
-Build: top-down; at each node the centroids are binned (:data:`BINS` bins per axis) and
-the split with the least surface-area cost ``A_left n_left + A_right n_right`` over the
-three axes is taken, unless a leaf is cheaper (``n <= MAX_LEAF`` and ``A n`` no more than
-the split's cost plus :data:`TRAVERSAL_COST` ``A``). Nodes whose centroids coincide are
-split at the median index. Leaves hold at most :data:`MAX_LEAF` triangles.
+Build: top-down; a node of at most :data:`MAX_LEAF` triangles is a leaf. Otherwise its
+centroids are binned (:data:`BINS` bins per axis) and the split with the least
+surface-area cost ``A_left n_left + A_right n_right`` over the three axes is taken; nodes
+of at most :data:`SMALL` triangles are split at the median centroid of their longest
+axis instead (cheaper, and close to SAH at that size), and nodes whose centroids coincide
+at the median index.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ import numpy as np
 
 BINS = 16
 MAX_LEAF = 4
-#: cost of one box test relative to one triangle test, in the leaf-or-split choice
-TRAVERSAL_COST = 1.0
+#: nodes of at most this many triangles are split at the median of the longest axis
+SMALL = 16
 
 
 @dataclasses.dataclass
@@ -109,42 +110,44 @@ def build(triangles: np.ndarray, *, max_leaf: int = MAX_LEAF, bins: int = BINS) 
 
 
 def _best_split(ids, t_lo, t_hi, cen, nlo, nhi, n, max_leaf, bins):
+    """Two halves of ``ids``, or None for a leaf."""
+    if n <= max_leaf:
+        return None
     c = cen[ids]
     c_lo, c_hi = c.min(axis=0), c.max(axis=0)
     extent = c_hi - c_lo
-    best = (np.inf, -1, -1)
-    node_area = float(_area(nhi - nlo))
-    for ax in range(3):
-        if not extent[ax] > 0:
-            continue
-        b = np.minimum(((c[:, ax] - c_lo[ax]) / extent[ax] * bins).astype(np.int64), bins - 1)
-        cnt = np.bincount(b, minlength=bins)
-        blo = np.full((bins, 3), np.inf)
-        bhi = np.full((bins, 3), -np.inf)
-        np.minimum.at(blo, b, t_lo[ids])
-        np.maximum.at(bhi, b, t_hi[ids])
-        # prefix (left of split s: bins < s) and suffix unions
-        llo = np.minimum.accumulate(blo, axis=0)[:-1]
-        lhi = np.maximum.accumulate(bhi, axis=0)[:-1]
-        rlo = np.minimum.accumulate(blo[::-1], axis=0)[::-1][1:]
-        rhi = np.maximum.accumulate(bhi[::-1], axis=0)[::-1][1:]
-        nl = np.cumsum(cnt)[:-1]
-        nr = n - nl
-        with np.errstate(invalid="ignore"):
-            cost = np.where((nl > 0) & (nr > 0),
-                            _area(np.maximum(lhi - llo, 0)) * nl
-                            + _area(np.maximum(rhi - rlo, 0)) * nr, np.inf)
-        s = int(np.argmin(cost))
-        if cost[s] < best[0]:
-            best = (float(cost[s]), ax, s)
-    cost, ax, s = best
-    if ax < 0:
-        # every centroid coincides: split at the median index if the node is too big
-        if n <= max_leaf:
-            return None
+    if not (extent > 0).any():
+        # every centroid coincides: split at the median index
         return ids[: n // 2], ids[n // 2:]
-    if n <= max_leaf and node_area * n <= cost + TRAVERSAL_COST * node_area:
-        return None
-    b = np.minimum(((c[:, ax] - c_lo[ax]) / extent[ax] * bins).astype(np.int64), bins - 1)
-    mask = b <= s
+    if n <= SMALL:
+        # small nodes: median split on the longest centroid axis (cheap, near SAH here)
+        ax = int(np.argmax(extent))
+        part = np.argpartition(c[:, ax], n // 2)
+        return ids[part[: n // 2]], ids[part[n // 2:]]
+    # binned SAH on all three axes at once: bin of each centroid per axis
+    scale = np.where(extent > 0, bins / np.where(extent > 0, extent, 1.0), 0.0)
+    b = np.minimum(((c - c_lo) * scale).astype(np.int64), bins - 1)        # (n, 3)
+    flat = (b + np.arange(3) * bins).ravel()                               # (3n,)
+    cnt = np.bincount(flat, minlength=3 * bins).reshape(3, bins)
+    blo = np.full((3 * bins, 3), np.inf)
+    bhi = np.full((3 * bins, 3), -np.inf)
+    np.minimum.at(blo, flat, np.repeat(t_lo[ids], 3, axis=0))
+    np.maximum.at(bhi, flat, np.repeat(t_hi[ids], 3, axis=0))
+    blo = blo.reshape(3, bins, 3)
+    bhi = bhi.reshape(3, bins, 3)
+    # prefix (bins <= s on the left) and suffix unions, per axis
+    llo = np.minimum.accumulate(blo, axis=1)[:, :-1]
+    lhi = np.maximum.accumulate(bhi, axis=1)[:, :-1]
+    rlo = np.minimum.accumulate(blo[:, ::-1], axis=1)[:, ::-1][:, 1:]
+    rhi = np.maximum.accumulate(bhi[:, ::-1], axis=1)[:, ::-1][:, 1:]
+    nl = np.cumsum(cnt, axis=1)[:, :-1]
+    nr = n - nl
+    with np.errstate(invalid="ignore"):
+        cost = (_area(np.maximum(lhi - llo, 0)) * nl + _area(np.maximum(rhi - rlo, 0)) * nr)
+    cost = np.where((nl > 0) & (nr > 0) & (extent > 0)[:, None], cost, np.inf)
+    k = int(np.argmin(cost))
+    ax, s = divmod(k, bins - 1)
+    if not np.isfinite(cost[ax, s]):
+        return ids[: n // 2], ids[n // 2:]
+    mask = b[:, ax] <= s
     return ids[mask], ids[~mask]

@@ -244,7 +244,7 @@ def loads(text: str, *, source: str = "<scene>", base: str | pathlib.Path = ".")
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise InvalidScene(source, "valid TOML", str(e)) from e
+        raise InvalidScene(f"{source}: text", "valid TOML", str(e)) from e
     ctx.keys(doc, "", ("camera", "objects"),
              ("name", "description", "render", "materials", "lights"))
     name = ctx.string(doc.get("name", pathlib.Path(source).stem), "name")
