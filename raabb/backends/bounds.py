@@ -99,11 +99,13 @@ class BBool(StrictValue):
 class BIn(StrictValue):
     """A raw binary64 input array; only ``convert`` accepts it."""
 
-    __slots__ = ("x", "_mag")
+    __slots__ = ("x", "_mag", "cache")
 
     def __init__(self, x: Any) -> None:
         self.x = np.ascontiguousarray(x, dtype=np.float64)
         self._mag: float | None = None
+        #: what the converters of one input share (it is converted up and down)
+        self.cache: dict[Any, Any] = {}
 
     @property
     def mag(self) -> float:
@@ -125,12 +127,18 @@ def _blend(k: np.ndarray, a: Any, b: Any) -> np.ndarray:
     np.where mispredicts a branch per lane on a random mask and is about three times
     slower than blending the bits as integers.
     """
-    ai = np.broadcast_to(np.asarray(a, dtype=np.float64), k.shape).view(np.int64)
-    bi = np.broadcast_to(np.asarray(b, dtype=np.float64), k.shape).view(np.int64)
+    ai, bi = _int_view(a, k.shape), _int_view(b, k.shape)
     r = ai ^ bi
     r &= k
     r ^= bi
     return r.view(np.float64)
+
+
+def _int_view(a: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """The float64 values a, broadcast to shape, as int64 bit patterns (no copy)."""
+    if isinstance(a, np.ndarray) and a.shape == shape and a.dtype == np.float64:
+        return a.view(np.int64)
+    return np.broadcast_to(np.asarray(a, dtype=np.float64), shape).view(np.int64)
 
 
 def _where(m: Any, a: Any, b: Any) -> Any:
@@ -145,15 +153,16 @@ def _where(m: Any, a: Any, b: Any) -> Any:
 
 
 def _widen(x: Any, r: float, a: float, sign: float) -> Any:
-    """x + sign * (r|x| + a), in place on one temporary (this is the hot loop)."""
+    """x + sign * (r|x| + a) for sign -1 or +1, r|x| + a for sign 0, in place on one
+    temporary (this is the hot loop)."""
     if np.ndim(x) == 0:
-        return x + sign * (r * abs(x) + a)
+        return x + sign * (r * abs(x) + a) if sign else r * abs(x) + a
     w = np.abs(x)
     w *= r
     w += a
     if sign < 0:
         np.subtract(x, w, out=w)
-    else:
+    elif sign > 0:
         w += x
     return w
 
@@ -232,13 +241,14 @@ class BoundsArith(Arith):
 
     def _round(self, lo: np.ndarray, hi: np.ndarray, nan: Any, mag: float, rnd: Round,
                mode: str, *, exact_lo: Any, exact_hi: Any, point: bool,
-               void: bool = False) -> BVal:
+               void: bool = False, cache: dict | None = None) -> BVal:
         """The set of round_M(r) for r between the bounds, over every M >= M0.
 
         ``lo``/``hi`` are binary64 bounds of the exact range, each within half an ulp of
         a true bound, and ``mag`` bounds their magnitudes. ``exact_lo(mask)`` /
         ``exact_hi(mask)`` say where (within ``mask``) an endpoint is the true bound
-        itself (True: everywhere); they are asked only if ``point``.
+        itself (True: everywhere); they are asked only if ``point``. ``cache`` keeps
+        per-input work for a point lo = hi (a converter's input).
         """
         omega, rel, ab = self._omega, self._rel, self._abs
         flush_zero = self.fmt.ftz and mode == "zero"
@@ -255,7 +265,12 @@ class BoundsArith(Arith):
                     continue
                 # an inexact endpoint moves out by SLACK; the rounding error adds u|x| + eta
                 r, a = (SLACK, SLACK_ABS) if safe else (rel, ab)
-                w = _widen(x, r, a, sign)
+                if cache is None:
+                    w = _widen(x, r, a, sign)
+                else:
+                    if (r, a) not in cache:
+                        cache[(r, a)] = _widen(x, r, a, 0.0)     # r|x| + a
+                    w = x - cache[(r, a)] if sign < 0 else x + cache[(r, a)]
                 if near_omega:
                     # beyond +-Omega_M0: monotonicity and round(+-Omega_M0) = +-Omega_M0
                     if sign < 0:
@@ -263,8 +278,10 @@ class BoundsArith(Arith):
                     else:
                         w = _where(w > omega, _INF, _where(x < -omega, -omega, w))
                 if point:
-                    if x is lo and lo_rep is not None:
-                        rep = lo_rep      # a point (a converted input): one check serves both
+                    if cache is not None:
+                        if "rep" not in cache:
+                            cache["rep"] = self.representable(x)
+                        rep = lo_rep = cache["rep"]
                     else:
                         rep = lo_rep = self.representable(x)
                     if exact is not True and rep.any():
@@ -289,7 +306,7 @@ class BoundsArith(Arith):
             raise TypeError("convert() takes a raw input (ar.input(x)), not a format value")
         # a binary64 input is an exact point; converting it never gives NaN
         return self._round(x.x, x.x, np.False_, x.mag, rnd, self.sem.ftz_convert,
-                           exact_lo=True, exact_hi=True, point=True)
+                           exact_lo=True, exact_hi=True, point=True, cache=x.cache)
 
     def sub(self, a: BVal, b: BVal, *, rnd: Round) -> BVal:
         with np.errstate(all="ignore"):
@@ -391,7 +408,8 @@ class BoundsArith(Arith):
             return a
         if not np.any(c.t):
             return b
-        k = _mask(np.broadcast_to(c.t, np.broadcast(c.t, c.f).shape))
+        t = c.t if np.ndim(c.t) else np.broadcast_to(c.t, np.shape(c.f))
+        k = _mask(t)
         lo, hi = _blend(k, a.lo, b.lo), _blend(k, a.hi, b.hi)
         both = c.t & c.f
         if np.any(both):
