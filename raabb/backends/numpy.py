@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import math
 import os
 import platform
 from typing import Any
@@ -109,11 +110,15 @@ class NVal(StrictValue):
     are memoised on it, keyed by the other operand (which the memo keeps alive).
     """
 
-    __slots__ = ("a", "_memo")
+    __slots__ = ("a", "_memo", "bounds")
 
-    def __init__(self, a: np.ndarray) -> None:
-        self.a = np.asarray(a, dtype=F64)        # ufuncs return numpy scalars for 0-d input
+    def __init__(self, a: np.ndarray, bounds: tuple[int, int] | None = None) -> None:
+        # ufuncs return numpy scalars for 0-d input
+        self.a = a if type(a) is np.ndarray and a.dtype == F64 else np.asarray(a, dtype=F64)
         self._memo: dict | None = None
+        #: (lo, hi): every lane is +-0 or finite with 2^lo <= |v| <= 2^hi (ZEROS: only
+        #: zeros); None: unknown. Lets an operation prove its fast path covers every lane.
+        self.bounds = bounds
 
     def memo(self) -> dict:
         if self._memo is None:
@@ -148,6 +153,22 @@ class NBool(StrictValue):
 
     def __repr__(self) -> str:
         return f"NBool({self.a!r})"
+
+
+ZEROS = (1 << 30, -(1 << 30))      # the bounds of an array of zeros
+
+
+def _bounds_union(p: tuple[int, int] | None, q: tuple[int, int] | None
+                  ) -> tuple[int, int] | None:
+    if p is None or q is None:
+        return None
+    return min(p[0], q[0]), max(p[1], q[1])
+
+
+def _exponents(least: float, top: float) -> tuple[int, int]:
+    """(floor(log2 least), ceil(log2 top)) of positive finite floats."""
+    m, e = math.frexp(top)
+    return math.frexp(least)[1] - 1, e - 1 if m == 0.5 else e
 
 
 class NIn(StrictValue):
@@ -204,6 +225,20 @@ class _Grid:
         self.range_sticky = _range(lo_normal + 1, hi_normal if not self.e11 else _pat(2.0 ** 1023))
         # Dekker on raw E11 operands: no underflow of the partial products, no overflow
         self.range_dekker11 = _range(_pat(2.0 ** -900), _pat(2.0 ** 1000))
+        # the same ranges as exponents (lo, hi) of magnitude bounds 2^lo <= |s| <= 2^hi
+        # (NVal.bounds) that imply every lane is inside: hi < the exclusive upper ends
+        big = 1 << 30
+        if self.ieee64:
+            self.exp_exact = (-big, 1023)
+            self.exp_sticky = (-big, 1022)       # and no overflow inside TwoSum
+        elif self.e11:
+            self.exp_exact, self.exp_sticky = (-1022, 1023), (-1021, 1022)
+        else:
+            self.exp_exact = (self.emin, self.emax - 1)
+            self.exp_sticky = (self.emin + 1, self.emax - 1)
+        # products: exact ones must also be normal in binary64
+        self.exp_product = (max(self.exp_exact[0], -1022), self.exp_exact[1])
+        self.exp_dekker = (-900, 999) if self.e11 else self.exp_sticky
 
 
 def _pat(x: float) -> int:
@@ -219,27 +254,45 @@ def _grid(fmt: Format) -> _Grid:
     return _Grid(fmt)
 
 
-def _hard_lanes(bits: np.ndarray, rng: tuple[Any, Any], zero_ok: bool = False
-                ) -> np.ndarray | None:
-    """The lanes whose magnitude pattern lies outside [lo, lo + span) (zeros excepted if
-    ``zero_ok``), or None if there are none.
+_NO_NONZERO = 1 << 64
 
-    The usual all-fine case costs two reductions of t = |bits| - 1: a zero becomes -1,
-    which no int64 max and no uint64 min sees, so they give the largest magnitude and
-    the least non-zero one.
-    """
-    lo, span = rng
+
+def _mag_stats(bits: np.ndarray) -> tuple[np.ndarray, int, int]:
+    """(t = |bits| - 1, the largest magnitude pattern, the least non-zero one) by two
+    reductions: a zero becomes t = -1, which no int64 max and no uint64 min sees.
+    The least is 2^64 when every lane is a zero."""
     t = np.bitwise_and(bits, ABS_A)
+    np.subtract(t, ONE_A, out=t)
+    if t.size == 0:
+        return t, 0, _NO_NONZERO
+    return t, int(np.maximum.reduce(t)) + 1, int(np.minimum.reduce(t.view(U64))) + 1
+
+
+_INF_PAT = 0x7FF0000000000000
+
+
+def _stats_bounds(top: int, least: int) -> tuple[int, int] | None:
+    """NVal.bounds of an array from its magnitude statistics (None: inf or NaN lanes)."""
+    if top >= _INF_PAT:
+        return None
+    if least == _NO_NONZERO:
+        return ZEROS
+    v = np.array([least, top], dtype=I64).view(F64)
+    return _exponents(float(v[0]), float(v[1]))
+
+
+def _hard_lanes(bits: np.ndarray, rng: tuple[Any, Any], zero_ok: bool = False,
+                stats: tuple[np.ndarray, int, int] | None = None) -> np.ndarray | None:
+    """The lanes whose magnitude pattern lies outside [lo, lo + span) (zeros excepted if
+    ``zero_ok``), or None if there are none (the usual case costs two reductions)."""
+    lo, span = rng
+    t, top, least = _mag_stats(bits) if stats is None else stats
     if t.size == 0:
         return None
-    np.subtract(t, ONE_A, out=t)
-    top = int(np.maximum.reduce(t)) + 1                     # the largest magnitude
-    least = int(np.minimum.reduce(t.view(U64))) + 1         # least non-zero (2^64: none)
     zeros_fine = zero_ok or int(np.minimum.reduce(t)) >= 0
-    if zeros_fine and (least == 1 << 64 or (least >= lo and top - int(lo) < int(span))):
+    if zeros_fine and (least == _NO_NONZERO or (least >= lo and top - int(lo) < int(span))):
         return None
-    np.add(t, _k(_ONE - lo), out=t)         # |bits| - lo
-    hard = np.greater_equal(t.view(U64), span)
+    hard = np.greater_equal(np.add(t, _k(_ONE - lo)).view(U64), span)   # |bits| - lo
     if zero_ok:
         hard &= np.not_equal(np.bitwise_and(bits, ABS_A), 0)
     return hard
@@ -557,41 +610,51 @@ class NumpyArith(Arith):
         hit = x._cache.get(key)
         if hit is None:
             hit = x._cache[key] = self._convert(x, rnd)
-        return NVal(hit)
+        return NVal(*hit)
 
-    def _convert(self, x: NIn, rnd: Round) -> np.ndarray:
+    def _convert(self, x: NIn, rnd: Round) -> tuple[np.ndarray, tuple[int, int] | None]:
+        """(the converted array, its bounds)."""
         g, a = self._g, x.a
         if a.ndim == 0:                              # a scalar input: as a 1-vector
-            return self._convert(NIn(a.reshape(1)), rnd).reshape(())
+            out, bounds = self._convert(NIn(a.reshape(1)), rnd)
+            return out.reshape(()), bounds
         if self._general:
-            return _general_convert(g, a, rnd, self._fd_cvt)
-        if g.binary64:
-            return np.array(a, F64)                  # every binary64 is a value: exact
-        # shared by the directions of one input: the pattern, the negative lanes' mask
-        # and the lanes the fast formula cannot take
+            return _general_convert(g, a, rnd, self._fd_cvt), None
+        # shared by the directions of one input: the pattern, its magnitude statistics
+        # (bounds), the negative lanes' mask and the lanes the fast formula cannot take
         pre = x._cache.get(g)
         if pre is None:
             a = np.ascontiguousarray(a)             # one gather of a strided column
             bs = a.view(I64)
-            neg_mask = np.right_shift(bs, S63)
-            np.bitwise_and(neg_mask, g.mask_a, out=neg_mask)  # mask on negative lanes
-            if g.ieee64:
-                # one grid from 0 to inf in pattern space: only NaN needs care (a carry
-                # from an all-ones payload would reach the sign bit)
-                hard = None if not np.isnan(np.maximum.reduce(a, axis=None, initial=0.0)) \
-                    else np.isnan(a)
+            stats = _mag_stats(bs)
+            bounds = _stats_bounds(stats[1], stats[2])
+            # rounding moves a magnitude to at most the next power of two; it may reach
+            # inf (so no bounds) unless that power is at most 2^emax
+            if bounds is not None and bounds != ZEROS and bounds[1] > g.emax:
+                bounds = None
+            if g.binary64:
+                neg_mask = hard = None
             else:
-                hard = _hard_lanes(bs, g.range_exact, zero_ok=True)   # +-0 is exact
-            pre = x._cache[g] = (bs, neg_mask, hard)
-        bs, neg_mask, hard = pre
+                neg_mask = np.right_shift(bs, S63)
+                np.bitwise_and(neg_mask, g.mask_a, out=neg_mask)  # mask on negative lanes
+                if g.ieee64:
+                    # one grid from 0 to inf in pattern space: only NaN needs care (a carry
+                    # from an all-ones payload would reach the sign bit)
+                    hard = np.isnan(a) if stats[1] > _INF_PAT else None
+                else:
+                    hard = _hard_lanes(bs, g.range_exact, zero_ok=True, stats=stats)  # +-0
+            pre = x._cache[g] = (bs, neg_mask, hard, bounds)
+        bs, neg_mask, hard, bounds = pre
         a = bs.view(F64)
+        if g.binary64:
+            return a, bounds                         # every binary64 is a value: exact
         if g.sh == 0:
             out = np.array(a, F64)                   # M = 52: exact inside the range
         elif rnd is NEAREST:
             out = _as_result(_k_exact(g, bs, rnd))
         else:
             out = _as_result(_k_directed(g, bs, neg_mask, rnd))
-        return _fix(out, hard, lambda v: _general_convert(g, v, rnd, self._fd_cvt), a)
+        return _fix(out, hard, lambda v: _general_convert(g, v, rnd, self._fd_cvt), a), bounds
 
     # --- sub --------------------------------------------------------------------------------
     def sub(self, a: NVal, b: NVal, *, rnd: Round) -> NVal:
@@ -600,22 +663,61 @@ class NumpyArith(Arith):
             return NVal(self.sub(NVal(x.reshape(1)), NVal(y.reshape(1)), rnd=rnd).a.reshape(()))
         if self._general:
             return NVal(_general_sub(g, x, y, rnd, self._fd_ops))
+        exact, safe, bounds = self._sub_plan(a.bounds, b.bounds)
         if rnd is DOWN:
             # RTN(a - b) = -RTP(b - a): also the IEEE signs of exact zeros (x - x = -0 under
             # RTN; (-0) - (+0) = -0), the FTZ flush (RTN of a tiny negative -> -2^emin) and
             # overflow (RTN of a positive overflow -> +Omega) mirror those of RTP.
-            out = self._sub(y, x, UP)
-            return NVal(np.negative(out, out=out))
-        return NVal(self._sub(x, y, rnd))
+            out = self._sub(y, x, UP, exact, safe)
+            return NVal(np.negative(out, out=out), bounds)
+        return NVal(self._sub(x, y, rnd, exact, safe), bounds)
 
-    def _sub(self, x: np.ndarray, y: np.ndarray, rnd: Round) -> np.ndarray:
+    def _sub_plan(self, p: tuple[int, int] | None, q: tuple[int, int] | None
+                  ) -> tuple[bool, bool, tuple[int, int] | None]:
+        """From the operands' bounds: (every difference is exact in binary64, no lane
+        needs the general path, the result's bounds)."""
+        if p is None or q is None:
+            return False, False, None
         g = self._g
+        lo, hi = min(p[0], q[0]), max(p[1], q[1])
+        if lo > hi:
+            return True, True, ZEROS                 # zeros minus zeros
+        # a, b are multiples of 2^(lo - M) below 2^(hi + 1): a - b is such a multiple below
+        # 2^(hi + 2), exact in 53 bits if hi + 2 - (lo - M) <= 53 (subnormals: coarser)
+        exact = g.M <= 51 and hi - lo <= 51 - g.M
+        lo_r, hi_r = lo - g.M, hi + 1                # |a - b| <= 2^(hi + 1)
+        rng = g.exp_exact if exact else g.exp_sticky
+        safe = lo_r >= rng[0] and hi_r <= rng[1]
+        return exact, safe, (lo_r, hi_r) if hi_r <= g.emax else None
+
+    def _sub(self, x: np.ndarray, y: np.ndarray, rnd: Round, exact: bool = False,
+             safe: bool = False) -> np.ndarray:
+        g = self._g
+        gen = lambda p, q: _general_sub(g, p, q, rnd, self._fd_ops)  # noqa: E731
         with np.errstate(all="ignore"):
+            if exact:
+                # the operands' bounds prove x - y exact (M <= 51): round it like an input
+                s = np.subtract(x, y)
+                bs = s.view(I64)
+                if rnd is NEAREST:
+                    out = _as_result(_k_exact(g, bs, rnd))
+                else:
+                    neg_mask = np.right_shift(bs, S63)
+                    np.bitwise_and(neg_mask, g.mask_a, out=neg_mask)
+                    out = _as_result(_k_directed(g, bs, neg_mask, rnd))
+                if safe:
+                    return out
+                # an exact zero (x - x) has numpy's RNE/RTP sign: exact
+                hard = _nonfinite_lanes(s) if g.ieee64 else \
+                    _hard_lanes(bs, g.range_exact, zero_ok=True)
+                return _fix(out, hard, gen, x, y)
             s, e = _two_sum(x, y)
             if g.binary64 and rnd is NEAREST:
                 return s                             # fl64 is the format's RNE, zeros too
             bs = s.view(I64)
             out = s if g.sh == 0 and rnd is NEAREST else _as_result(_k_sticky(g, bs, e, rnd))
+            if safe:
+                return out
             if g.ieee64:
                 # the grid is uniform from 0 to inf (zeros and subnormals included; an exact
                 # zero has e = 0 and keeps numpy's RNE/RTP sign); e is not finite exactly
@@ -625,7 +727,7 @@ class NumpyArith(Arith):
             else:
                 # an exact zero (x - x) has e = 0 and numpy's RNE/RTP sign: exact
                 hard = _hard_lanes(bs, g.range_sticky, zero_ok=True)
-        return _fix(out, hard, lambda p, q: _general_sub(g, p, q, rnd, self._fd_ops), x, y)
+        return _fix(out, hard, gen, x, y)
 
     # --- mul --------------------------------------------------------------------------------
     def mul(self, a: NVal, b: NVal, *, rnd: Round) -> NVal:
@@ -637,32 +739,52 @@ class NumpyArith(Arith):
         gen = lambda p, q: _general_mul(g, p, q, rnd, self._fd_ops, self._zti)  # noqa: E731
         if g.binary64 and rnd is NEAREST:
             # fl64 is the format's RNE (gradual underflow, §7.4 overflow, signs); only
-            # 0 * inf may differ (zero_times_inf = zero), and it is NaN here
+            # 0 * inf may differ (zero_times_inf = zero): it is NaN here
+            bounds = self._product_plan(a.bounds, b.bounds)[1]
             with np.errstate(all="ignore"):
                 s = np.multiply(x, y)
-            return NVal(_fix(s, _nonfinite_lanes(s), gen, x, y) if self._zti == "zero" else s)
+            if self._zti == "zero" and (a.bounds is None or b.bounds is None):
+                s = _fix(s, _nonfinite_lanes(s), gen, x, y)   # bounds: no inf operand
+            return NVal(s, bounds)
         entry = self._product(a, b)
-        s, e, hard = entry[1:4]
+        s, e, hard, bounds = entry[1:5]
         bs = s.view(I64)
         if e is None and rnd is not NEAREST:
             # p <= 26: s is the exact product; the negative lanes' mask is shared by the
             # two directions a product is usually rounded in
-            if entry[4] is None:
-                entry[4] = np.bitwise_and(np.right_shift(bs, S63), g.mask_a)
-            out = _as_result(_k_directed(g, bs, entry[4], rnd))
+            if entry[5] is None:
+                entry[5] = np.bitwise_and(np.right_shift(bs, S63), g.mask_a)
+            out = _as_result(_k_directed(g, bs, entry[5], rnd))
         elif e is None:
             out = _as_result(_k_exact(g, bs, rnd))
         elif g.sh == 0 and rnd is NEAREST:
             out = s.copy()
         else:
             out = _as_result(_k_sticky(g, bs, e, rnd))
-        return NVal(_fix(out, hard, gen, x, y))
+        return NVal(_fix(out, hard, gen, x, y), bounds)
+
+    def _product_plan(self, p: tuple[int, int] | None, q: tuple[int, int] | None
+                      ) -> tuple[bool, tuple[int, int] | None]:
+        """From the operands' bounds: (no lane needs the general path, the result's
+        bounds). Non-zero |a*b| lies in [2^(lo_a + lo_b), 2^(hi_a + hi_b)], so inside the
+        fast range a zero product is an exact one (never an underflow)."""
+        if p is None or q is None:
+            return False, None
+        if p == ZEROS or q == ZEROS:
+            return True, ZEROS
+        g = self._g
+        lo, hi = p[0] + q[0], p[1] + q[1]
+        rng = g.exp_product if g.exact_products else g.exp_dekker
+        # E11 Dekker: the split of an operand near DBL_MAX would overflow
+        safe = lo >= rng[0] and hi <= rng[1] and (
+            g.exact_products or not g.e11 or max(p[1], q[1]) <= 1022)
+        return safe, (lo, hi) if hi <= g.emax else None
 
     def _product(self, a: NVal, b: NVal) -> list:
         """[b, fl(a*b), its exact error (None: the product is exact), the lanes the fast
-        formulas cannot take, the negative lanes' mask (filled by mul)]. Cached on the
-        operands: a test rounds one product in both directions (sub2 * idUP for t_far and
-        t_near, sub1 * idLOW likewise)."""
+        formulas cannot take, the result's bounds, the negative lanes' mask (filled by
+        mul)]. Cached on the operands: a test rounds one product in both directions
+        (sub2 * idUP for t_far and t_near, sub1 * idLOW likewise)."""
         g = self._g
         memo = a.memo()
         hit = memo.get((g, id(b)))                  # the entry keeps b alive: ids are unique
@@ -671,6 +793,7 @@ class NumpyArith(Arith):
         hit = b.memo().get((g, id(a)))              # a * b after b * a
         if hit is not None and hit[0] is a:
             return hit
+        safe, bounds = self._product_plan(a.bounds, b.bounds)
         with np.errstate(all="ignore"):
             s = np.multiply(a.a, b.a)
             bs = s.view(I64)
@@ -678,12 +801,15 @@ class NumpyArith(Arith):
                 # p <= 26: the product of two format values is exact in binary64 unless it
                 # under- or overflows binary64 (E = 10, 11), which the range excludes
                 e = None
-                hard = _hard_lanes(bs, g.range_exact, zero_ok=g.zero_products_exact)
+                hard = None if safe else _hard_lanes(bs, g.range_exact,
+                                                     zero_ok=g.zero_products_exact)
             else:
                 # p >= 27: Dekker's TwoProduct with a bit-pattern split (hi keeps 26 bits,
                 # rounded; |lo| <= 2^26 units, so every partial product is exact)
                 e = _dekker_error(a.split(), b.split(), s)
-                if g.e11:
+                if safe:
+                    hard = None
+                elif g.e11:
                     # [2^-900, 2^1000) lies inside the normal range of E = 11 (both modes);
                     # a split of an operand near DBL_MAX overflows and leaves e non-finite
                     hard = _hard_lanes(bs, g.range_dekker11)
@@ -691,12 +817,12 @@ class NumpyArith(Arith):
                     hard = bad if hard is None else hard if bad is None else hard | bad
                 else:
                     hard = _hard_lanes(bs, g.range_sticky, zero_ok=g.zero_products_exact)
-        entry = memo[(g, id(b))] = [b, s, e, hard, None]
+        entry = memo[(g, id(b))] = [b, s, e, hard, bounds, None]
         return entry
 
     # --- the rest of the basis: one numpy call each ------------------------------------------
     def neg(self, a: NVal) -> NVal:
-        return NVal(np.negative(a.a))                # flips the sign of zeros and NaN too
+        return NVal(np.negative(a.a), a.bounds)      # flips the sign of zeros and NaN too
 
     def lt(self, a: NVal, b: NVal) -> NBool:
         return NBool(np.less(a.a, b.a))              # false with NaN; -0 < +0 is false
@@ -711,7 +837,7 @@ class NumpyArith(Arith):
             return NBool(_select_bool(c.a, a.a, b.a))
         if not (isinstance(a, NVal) and isinstance(b, NVal)):
             raise TypeError("select takes two values or two booleans of this backend")
-        return NVal(_blend(c.a, a.a, b.a))
+        return NVal(_blend(c.a, a.a, b.a), _bounds_union(a.bounds, b.bounds))
 
     def is_nan(self, a: NVal) -> NBool:
         return NBool(np.isnan(a.a))
@@ -742,7 +868,11 @@ class NumpyArith(Arith):
             for r in (UP, DOWN):
                 if _general_convert(self._g, x, r, False)[0] != v:
                     raise InvalidParameter("constant", f"a value of {self.fmt.name}", value)
-        return NVal(np.array(v, F64))                # +-0, +-inf, NaN: as given
+        if v == 0:
+            return NVal(np.array(v, F64), ZEROS)     # +-0 as given
+        if not np.isfinite(v):
+            return NVal(np.array(v, F64))            # +-inf, NaN as given: no bounds
+        return NVal(np.array(v, F64), _exponents(abs(v), abs(v)))
 
     def const_bool(self, value: bool) -> NBool:
         return NBool(np.array(bool(value)))
@@ -750,20 +880,22 @@ class NumpyArith(Arith):
     # --- sugar overrides (speed only; tests compare each to Arith's definition) -------------
     def max(self, a: NVal, b: NVal) -> NVal:
         x, y = a.a, b.a
+        bounds = _bounds_union(a.bounds, b.bounds)   # the result is one of the operands
         policy = self.sem.nan_minmax
         if policy == "ternary":
-            return NVal(_blend(np.greater(x, y), x, y))      # a > b ? a : b (NaN: b)
+            return NVal(_blend(np.greater(x, y), x, y), bounds)   # a > b ? a : b (NaN: b)
         # ignore: fmax returns the non-NaN operand; propagate: maximum returns NaN
         out = (np.fmax if policy == "ignore" else np.maximum)(x, y)
-        return NVal(_zero_tie(out, x, y))
+        return NVal(_zero_tie(out, x, y), bounds)
 
     def min(self, a: NVal, b: NVal) -> NVal:
         x, y = a.a, b.a
+        bounds = _bounds_union(a.bounds, b.bounds)
         policy = self.sem.nan_minmax
         if policy == "ternary":
-            return NVal(_blend(np.less(x, y), x, y))         # a < b ? a : b (NaN: b)
+            return NVal(_blend(np.less(x, y), x, y), bounds)      # a < b ? a : b (NaN: b)
         out = (np.fmin if policy == "ignore" else np.minimum)(x, y)
-        return NVal(_zero_tie(out, x, y))
+        return NVal(_zero_tie(out, x, y), bounds)
 
 
 def _dekker_error(xs: tuple[np.ndarray, np.ndarray], ys: tuple[np.ndarray, np.ndarray],
