@@ -72,10 +72,6 @@ def _fmt_rate(r: dict) -> str:
             f"{r['false_hit_rate_hi']:.2e}]")
 
 
-def _fmt_rate_short(r: dict) -> str:
-    return "n/a" if r["false_hit_rate"] is None else f"{r['false_hit_rate']:.3e}"
-
-
 def _table(rows: list[dict]) -> str:
     """The text table of sweep/check rows."""
     head = ["algorithm", "format", "n", "true hits", "true misses", "false hits",

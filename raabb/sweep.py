@@ -257,18 +257,11 @@ class SweepResult:
             "row_subnormals": np.array([r.subnormals for r in self.rows], dtype=str),
             "workload": np.array(self.workload), "seed": np.array(self.seed, dtype=np.uint64),
         }
-        kinds = _kinds_at(self.workload, index)
+        kinds = vectors_mod.kinds_at(self.workload, index)
         if kinds is not None:
             extra["kind"] = kinds.astype(str)
         vectors_mod.save(path, Vectors.concat(parts), **extra)
         return len(index)
-
-
-def _kinds_at(workload: str, index: np.ndarray) -> np.ndarray | None:
-    w = vectors_mod.get_workload(workload)
-    if w.kinds is None:
-        return None
-    return np.array(w.kinds, dtype=object)[index % SHARD_SIZE % len(w.kinds)]
 
 
 # --- the work of one chunk (runs in a worker process) -----------------------------------------

@@ -661,17 +661,17 @@ def iter_chunks(name: str, n: int, seed: int, chunk: int = SHARD_SIZE) -> Iterat
 
 def kinds(name: str, start: int, stop: int) -> np.ndarray | None:
     """The sub-generator name of each row ``start .. stop-1`` (None: no kinds)."""
+    return kinds_at(name, np.arange(start, stop))
+
+
+def kinds_at(name: str, index: np.ndarray) -> np.ndarray | None:
+    """The sub-generator name of the rows at these stream positions (None: no kinds)."""
     w = get_workload(name)
     if w.kinds is None:
         return None
-    idx = np.arange(start, stop) % SHARD_SIZE % len(w.kinds)
-    return np.array(w.kinds, dtype=object)[idx]
-
-
-def describe(name: str) -> str:
-    return get_workload(name).summary
+    return np.array(w.kinds, dtype=object)[np.asarray(index) % SHARD_SIZE % len(w.kinds)]
 
 
 __all__ = ["FIELDS", "HARD_KINDS", "SHARD_SIZE", "Vectors", "WORKLOADS", "generate",
-           "iter_chunks", "kinds", "load", "recip_up", "save", "shard", "stream"]
+           "iter_chunks", "kinds", "kinds_at", "load", "recip_up", "save", "shard", "stream"]
 

@@ -13,6 +13,7 @@ import pytest
 
 from raabb import algorithms
 from raabb import vectors as V
+from raabb.arith import Round
 from raabb.backends.bounds import BoundsArith, decide_bounds
 from raabb.formats import Format, Semantics
 from raabb.run import decide
@@ -105,10 +106,13 @@ def test_representable_values_are_fixed_points():
 
 
 def test_constants_and_nan_constant():
-    """A NaN constant is surely NaN; comparisons with it are surely false."""
+    """Constant operands give exact points; a NaN constant is surely NaN and compares false."""
     ar = BoundsArith(Format(8, 4))
-    nan, one = ar.const(float("nan")), ar.const(1.0)
+    nan, one, half = ar.const(float("nan")), ar.const(1.0), ar.const(0.5)
     c = ar.lt(one, nan)
     assert not c.t and c.f
-    p = ar.is_nan(ar.mul(nan, one, rnd=__import__("raabb.arith", fromlist=["Round"]).Round.UP))
+    p = ar.is_nan(ar.mul(nan, one, rnd=Round.UP))
     assert p.t and not p.f
+    d = ar.sub(one, half, rnd=Round.DOWN)
+    m = ar.mul(one, half, rnd=Round.UP)
+    assert (d.lo, d.hi, m.lo, m.hi) == (0.5, 0.5, 0.5, 0.5)

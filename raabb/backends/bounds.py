@@ -358,13 +358,13 @@ class BoundsArith(Arith):
             # corner's exact value is above the bound; see the module docstring)
             def check(m):
                 def on(i):
-                    ok = np.ones(len(i), bool)
+                    ok = np.True_
                     for x, y, p in corners:
                         xi, yi, pi = _at(x, i), _at(y, i), _at(p, i)
                         with np.errstate(all="ignore"):
                             inf_exact = np.isinf(pi) & (np.isinf(xi) | np.isinf(yi))
                             ex = mul_is_exact(xi, yi, pi) | inf_exact
-                        ok &= (pi != _at(bound, i)) | ex
+                        ok = ok & ((pi != _at(bound, i)) | ex)
                     return ok
                 return _on(m, on)
             return check
@@ -460,15 +460,16 @@ class BoundsArith(Arith):
         return BBool(np.bool_(bool(value)), np.bool_(not value))
 
 
-def _at(x: Any, i: np.ndarray) -> Any:
+def _at(x: Any, i: Any) -> Any:
     """x at indices i (a 0-d array or scalar is the same everywhere)."""
     return x if np.ndim(x) == 0 else x[i]
 
 
 def _on(mask: Any, fn) -> Any:
-    """fn evaluated only where ``mask`` holds; False elsewhere."""
+    """fn(indices) evaluated only where ``mask`` holds; False elsewhere. A 0-d mask (all
+    operands constants) passes ``slice(None)``, which :func:`_at` leaves alone."""
     if np.ndim(mask) == 0:
-        return np.asarray(fn(np.zeros(1, np.intp))[0] if mask else False)
+        return np.asarray(fn(slice(None))) if mask else np.False_
     idx = np.flatnonzero(mask)
     out = np.zeros(mask.shape, bool)
     if len(idx):
