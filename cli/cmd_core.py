@@ -191,11 +191,12 @@ def plot_sweep(rows: list[dict], path: str) -> None:
                    "with `raabb check`.")
 @click.option("--no-skip", is_flag=True,
               help="Emulate every vector at every width (no bound-based skipping; same numbers).")
-@click.option("--chunk", "chunk_text", default=str(sweep_mod.DEFAULT_CHUNK), hidden=True)
+@click.option("--chunk", "chunk_text", default=None, hidden=True)
 @handle_errors
 def sweep_cmd(mant: str, exp_: str, algorithm: str, workload: str, n_text: str, seed_text: str,
               subnormals: str, jobs_text: str, as_json: bool, as_csv: bool, plot: str | None,
-              save_false_misses: str | None, no_skip: bool, chunk_text: str, **kw: Any) -> None:
+              save_false_misses: str | None, no_skip: bool, chunk_text: str | None,
+              **kw: Any) -> None:
     """False hits and false misses per format and algorithm over a seeded workload.
 
     The exact reference (rationals on the binary64 inputs) decides each vector once;
@@ -211,7 +212,7 @@ def sweep_cmd(mant: str, exp_: str, algorithm: str, workload: str, n_text: str, 
                 .replace("e+", "e"))
     seed = int_arg(seed_text, "--seed", 0, vectors_mod.SEED_MAX, "an integer in 0..2^64-1")
     jobs = int_arg(jobs_text, "--jobs", 1, 1024)
-    chunk = int_arg(chunk_text, "--chunk", 1, 2**24)
+    chunk = None if chunk_text is None else int_arg(chunk_text, "--chunk", 1, 2**24)
     if as_json and as_csv:
         raise InvalidParameter("--json/--csv", "at most one of them", "both")
     for opt, path, suffixes in (("--plot", plot, (".png",)),

@@ -380,7 +380,7 @@ def _pool(jobs: int) -> concurrent.futures.ProcessPoolExecutor:
 
 def run_sweep(formats: Iterable[Format], algorithms: Iterable[Algorithm | str], workload: str,
               n: int, seed: int, sem: Semantics = DEFAULT_SEMANTICS, *, jobs: int = 1,
-              chunk: int = DEFAULT_CHUNK, skip: bool = True,
+              chunk: int | None = None, skip: bool = True,
               should_stop: Callable[[], bool] | None = None,
               on_progress: Callable[[int, int], None] | None = None,
               false_miss_cap: int = FALSE_MISS_CAP) -> SweepResult:
@@ -393,7 +393,9 @@ def run_sweep(formats: Iterable[Format], algorithms: Iterable[Algorithm | str], 
         n: vectors, 1..:data:`N_MAX`. seed: the workload seed (0..2^64-1).
         sem: the hardware semantics.
         jobs: worker processes (1: in this process). The numbers do not depend on it.
-        chunk: vectors per unit of work; memory grows with it, not with n.
+        chunk: vectors per unit of work; memory grows with it, not with n. None:
+            :data:`DEFAULT_CHUNK`, or smaller (whole shards) so that every worker gets
+            about two chunks.
         skip: use the width-skipping bound (identical numbers, less work).
         should_stop: polled between chunks; when it returns true the sweep raises
             :class:`~raabb.errors.Cancelled`.
@@ -418,6 +420,9 @@ def run_sweep(formats: Iterable[Format], algorithms: Iterable[Algorithm | str], 
     vectors_mod.get_workload(workload)
     if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= 1024:
         raise InvalidParameter("--jobs", "an integer in 1..1024", jobs)
+    if chunk is None:
+        per_worker = -(-n // (2 * jobs * SHARD_SIZE)) * SHARD_SIZE
+        chunk = DEFAULT_CHUNK if jobs == 1 else max(SHARD_SIZE, min(DEFAULT_CHUNK, per_worker))
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise InvalidParameter("chunk", "a positive integer", chunk)
     fmts = list(dict.fromkeys(fmts))
