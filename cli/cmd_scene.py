@@ -188,7 +188,7 @@ def render_sweep(doc: dict) -> str:
 @click.command("render")
 @click.argument("file")
 @click.option("--mant", required=True, help="Fraction bits M, 1..52.")
-@click.option("--exp", default="8", show_default=True, help="Exponent bits E, 2..11.")
+@click.option("--exp", default="11", show_default=True, help="Exponent bits E, 2..11.")
 @click.option("--subnormals", type=click.Choice(["ieee", "ftz"]), default="ieee", show_default=True)
 @click.option("--algorithm", default="robust", show_default=True,
               help="One algorithm (raabb algorithms) or file.py:function.")

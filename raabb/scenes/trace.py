@@ -275,7 +275,6 @@ def traverse(geo: Geometry, rays: Rays, test: ReducedTest | None = None, *,
             ni = np.concatenate([tree.left[inn], tree.right[inn]])
     all_keys = np.sort(np.concatenate(keys)) if keys else (
         np.zeros(0, np.int64) if test is None else None)
-    tri = np.where(tri >= 0, tri, -1)
     return Traversal(box_tests, visits, tri_tests, np.where(tri >= 0, t_hit, np.inf), tri,
                      false_hits, false_misses, watched, all_keys, box_seconds,
                      time.perf_counter() - t_start, rec,
