@@ -67,32 +67,25 @@ def build(triangles: np.ndarray, *, max_leaf: int = MAX_LEAF, bins: int = BINS) 
     tri = np.asarray(triangles, dtype=np.float64)
     t_lo, t_hi = tri.min(axis=1), tri.max(axis=1)
     cen = (t_lo + t_hi) * 0.5
-    lo_l, hi_l, left, right, first, count = [], [], [], [], [], []
+    lo_l: list = [None]
+    hi_l: list = [None]
+    left, right, first, count = [-1], [-1], [0], [0]
     order_out: list[np.ndarray] = []
     n_out = 0
-    # stack of (node index, triangle ids); nodes are numbered when pushed (parents first)
-    lo_l.append(None)
-    hi_l.append(None)
-    left.append(-1)
-    right.append(-1)
-    first.append(0)
-    count.append(0)
+    # a stack of (node index, triangle ids); a node is numbered when it is created, after
+    # its parent, so parents precede children (BVH.depth relies on it)
     stack = [(0, np.arange(len(tri)))]
     while stack:
         k, ids = stack.pop()
-        nlo, nhi = t_lo[ids].min(axis=0), t_hi[ids].max(axis=0)
-        lo_l[k], hi_l[k] = nlo, nhi
+        lo_l[k], hi_l[k] = t_lo[ids].min(axis=0), t_hi[ids].max(axis=0)
         n = len(ids)
-        split = None
-        if n > 1:
-            split = _best_split(ids, t_lo, t_hi, cen, nlo, nhi, n, max_leaf, bins)
+        split = _best_split(ids, t_lo, t_hi, cen, n, max_leaf, bins) if n > 1 else None
         if split is None:
             first[k], count[k] = n_out, n
             order_out.append(ids)
             n_out += n
             continue
-        a, b = split
-        for side in (a, b):
+        for _ in range(2):
             lo_l.append(None)
             hi_l.append(None)
             left.append(-1)
@@ -100,16 +93,15 @@ def build(triangles: np.ndarray, *, max_leaf: int = MAX_LEAF, bins: int = BINS) 
             first.append(0)
             count.append(0)
         left[k], right[k] = len(left) - 2, len(left) - 1
-        # push right first so the left subtree is numbered... (any order is valid)
-        stack.append((right[k], b))
-        stack.append((left[k], a))
+        stack.append((right[k], split[1]))
+        stack.append((left[k], split[0]))
     return BVH(np.array(lo_l), np.array(hi_l), np.array(left, np.int64),
                np.array(right, np.int64), np.array(first, np.int64),
                np.array(count, np.int64),
                np.concatenate(order_out).astype(np.int64) if order_out else np.zeros(0, np.int64))
 
 
-def _best_split(ids, t_lo, t_hi, cen, nlo, nhi, n, max_leaf, bins):
+def _best_split(ids, t_lo, t_hi, cen, n, max_leaf, bins):
     """Two halves of ``ids``, or None for a leaf."""
     if n <= max_leaf:
         return None

@@ -6,7 +6,6 @@ numpy arrays); the CLI only formats it.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from typing import Any, Callable
 
@@ -148,14 +147,6 @@ def _reasons(a) -> dict[str, str]:
             name = ("flush-to-zero" if a.fmt.ftz else "subnormals") if e == "underflow" else e
             out[name] = a.events[e][0]
     return out
-
-
-@dataclasses.dataclass
-class SweepRow:
-    algorithm: str
-    format: str
-    ray_type: str
-    stats: dict
 
 
 def sweep(path: str, *, fmts: list[Format], algs: list[Algorithm],

@@ -48,7 +48,7 @@ from raabb.arith import Algorithm, ray_box
 from raabb.formats import DEFAULT_SEMANTICS, Format, Semantics
 from raabb.reference import exact_hits
 from raabb.scenes import bvh as bvh_mod
-from raabb.scenes.effects import Analysis, Ranges, analyse
+from raabb.scenes.effects import Ranges, analyse
 from raabb.scenes.fastarith import RangeArith
 from raabb.scenes.scene import Scene
 from raabb.vectors import Vectors
