@@ -195,8 +195,8 @@ def _export(task: dict, name: str, text: str) -> None:
 def _solve_axis(task: dict, t0: float) -> dict:
     from proofs.statements import axis_queries
 
-    qs = axis_queries(task["alg"], task["fmt"], task["sem"], task["inputs"], task["contract"])
-    q = next(q for q in qs if q.name == task["lemma"])
+    (q,) = axis_queries(task["alg"], task["fmt"], task["sem"], task["inputs"], task["contract"],
+                        goals=(task["lemma"],))
     h = q.inputs[0]
     s = z3.Solver()
     s.set(timeout=max(1, int(task["timeout"] * 1000)))

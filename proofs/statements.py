@@ -124,11 +124,12 @@ def _axis_inputs(ar: AbstractArith, tag: str) -> tuple[dict[str, Any], AxisInput
 
 
 def axis_queries(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format = FLOAT64,
-                 contract: str = "weak", *, precise: bool = False) -> list[Query]:
-    """A-miss, A-near(contract), A-far(contract) for a per-axis algorithm."""
+                 contract: str = "weak", *, precise: bool = False,
+                 goals: tuple[str, ...] = ("A-miss", "A-near", "A-far")) -> list[Query]:
+    """A-miss, A-near(contract), A-far(contract) (or the ``goals`` asked for)."""
     assert alg.axis is not None
     out = []
-    for goal in ("A-miss", "A-near", "A-far"):
+    for goal in goals:
         ar = AbstractArith(fmt, sem, inputs, precise=precise, prefix="a")
         handles, axis_in, pre = _axis_inputs(ar, "")
         slab: Slab = alg.axis(ar, axis_in)

@@ -51,14 +51,17 @@ def _q(x: Fraction | int) -> z3.ArithRef:
 class AVal(StrictValue):
     """An abstract format value: NaN / +inf / -inf flags, a real and a sign bit."""
 
-    __slots__ = ("nan", "pinf", "ninf", "r", "neg")
+    __slots__ = ("nan", "pinf", "ninf", "r", "neg", "_fin")
 
     def __init__(self, nan: Any, pinf: Any, ninf: Any, r: Any, neg: Any) -> None:
         self.nan, self.pinf, self.ninf, self.r, self.neg = nan, pinf, ninf, r, neg
+        self._fin = None
 
     @property
     def finite(self) -> Any:
-        return z3.And(z3.Not(self.nan), z3.Not(self.pinf), z3.Not(self.ninf))
+        if self._fin is None:  # built once: z3 term construction dominates query building
+            self._fin = z3.Not(z3.Or(self.nan, self.pinf, self.ninf))
+        return self._fin
 
     def __repr__(self) -> str:
         return f"AVal(r={self.r})"
@@ -170,6 +173,9 @@ class AbstractArith(Arith):
         self.precise = precise
         self.prefix = prefix
         self.constraints: list[Any] = []
+        #: the fresh results of rounded operations, in evaluation order (tests substitute
+        #: concrete images for them)
+        self.fresh: list[AVal] = []
         self._ids = itertools.count()
         self._qpos = _q(fmt.min_positive)
         self._om = _q(fmt.max_finite)
@@ -189,16 +195,17 @@ class AbstractArith(Arith):
         return v
 
     def _well_formed(self, v: AVal) -> None:
+        fin, r = v.finite, v.r
         self.constraints += [
             z3.Not(z3.And(v.pinf, v.ninf)),
-            z3.Implies(v.nan, z3.And(z3.Not(v.pinf), z3.Not(v.ninf))),
+            z3.Implies(v.nan, z3.Not(z3.Or(v.pinf, v.ninf))),
             z3.Implies(v.pinf, z3.Not(v.neg)), z3.Implies(v.ninf, v.neg),
-            z3.Implies(z3.And(v.finite, v.r > 0), z3.Not(v.neg)),
-            z3.Implies(z3.And(v.finite, v.r < 0), v.neg),
-            # the value set has a gap around zero: a finite value is 0 or at least the
-            # least positive value in magnitude (the least normal under FTZ)
-            z3.Implies(v.finite, z3.Or(v.r == 0, v.r >= self._qpos, v.r <= -self._qpos)),
-            z3.Implies(v.finite, z3.And(v.r <= self._om, v.r >= -self._om)),
+            z3.Implies(fin, z3.And(
+                z3.Implies(r > 0, z3.Not(v.neg)), z3.Implies(r < 0, v.neg),
+                # the value set has a gap around zero: a finite value is 0 or at least the
+                # least positive value in magnitude (the least normal under FTZ)
+                z3.Or(r == 0, r >= self._qpos, r <= -self._qpos),
+                r <= self._om, r >= -self._om)),
         ]
 
     def fresh_input(self, what: str) -> AIn:
@@ -222,6 +229,7 @@ class AbstractArith(Arith):
         r, pinf, ninf, neg = z3.Real(n), z3.Bool(n + "_pinf"), z3.Bool(n + "_ninf"), z3.Bool(n + "_neg")
         v = AVal(_FALSE, pinf, ninf, r, neg)
         self._well_formed(v)
+        self.fresh.append(v)
         model = rounding_model(self.fmt, rnd, x, r, pinf, ninf, flush=flush, kind=kind,
                                precise=self.precise)
         # the sign of a zero result: zero_neg when exact, else the sign of x (underflow
