@@ -61,14 +61,27 @@ def plain_slabs(v: Vectors) -> np.ndarray:
     return hit if miss is None else hit & ~miss
 
 
-def best_rate(fn, n: int, repeat: int) -> float:
-    """n / (best wall time of ``repeat`` calls of fn)."""
-    best = float("inf")
+def best_rate(fn, n: int, repeat: int) -> tuple[float, float]:
+    """n / best time of ``repeat`` calls of fn: (by this process's CPU time, by wall time).
+
+    The CPU time of the one (pinned) thread is what the work costs on one core; the wall
+    time equals it on an otherwise idle machine and exceeds it when other processes
+    compete for the core.
+    """
+    cpu = wall = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        w0, c0 = time.perf_counter(), time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
-    return n / best
+        cpu = min(cpu, time.process_time() - c0)
+        wall = min(wall, time.perf_counter() - w0)
+    return n / cpu, n / wall
+
+
+def _load() -> str:
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "?"
 
 
 def pin_to_one_core(cpu: int | None) -> int | None:
@@ -96,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     core = pin_to_one_core(args.cpu)
+    load0 = _load()
     alg = get_algorithm(args.algorithm)
     allocator = numpy_backend.tune_allocator()
     vec = vectors_mod.generate("uniform", args.n, args.seed)
@@ -106,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         for c in chunks:
             plain_slabs(c)
 
-    plain_rate = best_rate(run_plain, args.n, args.repeat)
+    plain_rate, plain_wall = best_rate(run_plain, args.n, args.repeat)
     rows = []
     for e in (int(x) for x in args.exp.split(",")):
         for m in (int(x) for x in args.mant.split(",")):
@@ -126,10 +140,11 @@ def main(argv: list[str] | None = None) -> int:
                     decide(alg, fmt, c)
 
             run_numpy()  # warm-up
-            rate = best_rate(run_numpy, args.n, args.repeat)
+            rate, wall = best_rate(run_numpy, args.n, args.repeat)
             rows.append({
                 "format": fmt.name, "exp_bits": e, "frac_bits": m, "subnormals": fmt.subnormals,
-                "numpy_tests_per_s": rate, "gmpy2_tests_per_s": scalar_rate,
+                "numpy_tests_per_s": rate, "numpy_tests_per_s_wall": wall,
+                "gmpy2_tests_per_s": scalar_rate,
                 "plain_float64_tests_per_s": plain_rate,
                 "speedup_vs_gmpy2": rate / scalar_rate, "slowdown_vs_plain": plain_rate / rate,
                 "meets_3M": rate >= TARGET_TESTS_PER_S,
@@ -140,12 +155,17 @@ def main(argv: list[str] | None = None) -> int:
           f"best of {args.repeat}; core {core}; glibc allocator tuned: {allocator}")
     print(f"numpy {np.__version__}, Python {platform.python_version()}, "
           f"{platform.processor() or platform.machine()}")
-    print(f"plain float64 numpy slabs: {plain_rate / 1e6:.2f} M tests/s\n")
-    head = ("format", "numpy M/s", "gmpy2 k/s", "x gmpy2", "plain/numpy", ">=3M", "<=10x")
-    print("{:<8} {:>10} {:>10} {:>9} {:>12} {:>5} {:>6}".format(*head))
+    print(f"load average before: {load0}, after: {_load()}")
+    print("rates are per CPU second of this process (wall-clock rates in brackets)")
+    print(f"plain float64 numpy slabs: {plain_rate / 1e6:.2f} M tests/s "
+          f"[{plain_wall / 1e6:.2f}]\n")
+    head = ("format", "numpy M/s", "[wall]", "gmpy2 k/s", "x gmpy2", "plain/numpy", ">=3M",
+            "<=10x")
+    print("{:<8} {:>10} {:>7} {:>10} {:>9} {:>12} {:>5} {:>6}".format(*head))
     for r in rows:
-        print("{:<8} {:>10.2f} {:>10.1f} {:>9.0f} {:>12.1f} {:>5} {:>6}".format(
-            r["format"], r["numpy_tests_per_s"] / 1e6, r["gmpy2_tests_per_s"] / 1e3,
+        print("{:<8} {:>10.2f} {:>7.2f} {:>10.1f} {:>9.0f} {:>12.1f} {:>5} {:>6}".format(
+            r["format"], r["numpy_tests_per_s"] / 1e6, r["numpy_tests_per_s_wall"] / 1e6,
+            r["gmpy2_tests_per_s"] / 1e3,
             r["speedup_vs_gmpy2"], r["slowdown_vs_plain"], "yes" if r["meets_3M"] else "NO",
             "yes" if r["within_10x_of_plain"] else "NO"))
     if args.json:
@@ -153,7 +173,9 @@ def main(argv: list[str] | None = None) -> int:
                "repeat": args.repeat, "scalar_n": args.scalar_n, "seed": args.seed,
                "core": core, "allocator_tuned": allocator, "numpy": np.__version__,
                "python": platform.python_version(),
-               "plain_float64_tests_per_s": plain_rate, "rows": rows}
+               "load_average": [load0, _load()], "rates": "per CPU second of this process",
+               "plain_float64_tests_per_s": plain_rate,
+               "plain_float64_tests_per_s_wall": plain_wall, "rows": rows}
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)
     return 0

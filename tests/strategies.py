@@ -201,7 +201,19 @@ def operand_pairs(fmt: Format, rng: np.random.Generator, n: int
     return a[ok], b[ok]
 
 
-def _near_points(fmt: Format, rng: np.random.Generator, k: int) -> tuple[np.ndarray, np.ndarray]:
+def near_points(fmt: Format, rng: np.random.Generator, k: int,
+                t_range: tuple[int, int] | None = None, balanced: bool = False
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """k pairs of format values whose exact product lies within a few units (of
+    2^-2p relative) of a grid point or a midpoint of the format, near 2^t for t in
+    ``t_range`` (default: the normal range and a little below); ``balanced``: both
+    factors near 2^(t/2) (otherwise the split of exponents is random)."""
+    return _near_points(fmt, rng, k, t_range, balanced)
+
+
+def _near_points(fmt: Format, rng: np.random.Generator, k: int,
+                 t_range: tuple[int, int] | None = None, balanced: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray]:
     p = fmt.precision
     mod = 1 << p
     half = 1 << (p - 1)
@@ -211,9 +223,9 @@ def _near_points(fmt: Format, rng: np.random.Generator, k: int) -> tuple[np.ndar
         L = int(rng.choice([1, -1, 2, -2, 3, half, half + 1, half - 1, half // 2 + 1, 0]))
         B = (pow(A, -1, mod) * L) % mod or 1
         # the product A*B*2^(ka+kb) lands near 2^t, t over the normal range and below
-        t = int(rng.integers(fmt.emin - 2, fmt.emax + 1))
+        t = int(rng.integers(*(t_range or (fmt.emin - 2, fmt.emax + 1))))
         top = (A * B).bit_length() - 1
-        ka = int(rng.integers(fmt.emin, fmt.emax + 1)) - (p - 1)
+        ka = (t // 2 if balanced else int(rng.integers(fmt.emin, fmt.emax + 1))) - (p - 1)
         kb = t - top - ka
         xs.append(float(np.ldexp(float(A), ka)))
         ys.append(float(np.ldexp(float(B), kb)) if -1074 <= kb + B.bit_length() < 1024 else 1.0)

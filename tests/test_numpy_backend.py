@@ -165,6 +165,157 @@ def test_fast_path_equals_general_path(fmt):
                         a, b)
 
 
+# --- the shortcuts that magnitude bounds allow -------------------------------------------------
+BOUNDS_FORMATS = [Format(3, 2), Format(5, 10), Format(5, 10, "ftz"), Format(8, 23),
+                  Format(8, 30), Format(10, 20), Format(11, 4), Format(11, 23, "ftz"),
+                  Format(11, 40), Format(11, 52)]
+
+
+def windowed_inputs(fmt: Format, rng: np.random.Generator, n: int, width: int) -> np.ndarray:
+    """n binary64 inputs whose exponents lie in a random window of ``width`` binades
+    somewhere in (or just outside) the format's range, with zeros, both signs and exact
+    grid points, ties and neighbours (so bounds are narrow enough to prove shortcuts)."""
+    lo_e = int(rng.integers(max(fmt.emin - fmt.frac_bits - 2, -1070), min(fmt.emax, 1020)))
+    e = rng.integers(lo_e, lo_e + width + 1, n)
+    with np.errstate(over="ignore"):
+        v = np.ldexp(1.0 + rng.random(n), e)
+        g = st.grid_points(fmt, rng, n)
+        g = np.ldexp(np.frexp(g)[0] * 2, e)                   # grid-like significands
+    v = np.where(rng.random(n) < 0.4, g, v)
+    v = np.where(rng.random(n) < 0.2, st.next_up(v), v)
+    v = np.where(rng.random(n) < 0.05, 0.0, v) * np.where(rng.random(n) < 0.5, -1.0, 1.0)
+    return v[np.isfinite(v)]
+
+
+@pytest.mark.parametrize("fmt", BOUNDS_FORMATS, ids=fmt_id)
+def test_bounds_shortcuts_match_mpfr(fmt):
+    """Values converted from inputs in narrow exponent windows carry bounds that prove
+    differences exact or products in range; sub and mul then take the shortcuts and
+    still equal the general path and the gmpy2 model bit for bit."""
+    rng = rng_for("bounds", fmt)
+    taken = {"exact": 0, "safe_sub": 0, "safe_mul": 0}
+    for trial in range(12):
+        width = int(rng.choice([2, 6, 20, 40]))
+        x = windowed_inputs(fmt, rng, 400, width)
+        y = windowed_inputs(fmt, rng, len(x), width) if trial % 3 else \
+            x * np.ldexp(1.0, int(rng.integers(-3, 4)))          # overlapping windows
+        y = y[: len(x)]
+        x = x[: len(y)]
+        fast, gen = NumpyArith(fmt), NumpyArith(fmt, paths="general")
+        for rx, ry in itertools.product(Round, Round):
+            a, b = fast.convert(fast.input(x), rnd=rx), fast.convert(fast.input(y), rnd=ry)
+            exact, safe, _ = fast._sub_plan(a.bounds, b.bounds)
+            taken["exact"] += exact
+            taken["safe_sub"] += safe
+            taken["safe_mul"] += fast._product_plan(a.bounds, b.bounds)[0]
+            for rnd in Round:
+                for op in ("sub", "mul"):
+                    got = getattr(fast, op)(a, b, rnd=rnd).a
+                    ref = getattr(gen, op)(NVal(a.a), NVal(b.a), rnd=rnd).a
+                    assert_same(got, ref, f"{op} {fmt} {rnd} width {width}", a.a, b.a)
+                    if rx is ry is Round.NEAREST:
+                        idx = rng.choice(len(x), 40, replace=False)
+                        assert_same(got[idx], mpfr_binop(fmt, DEFAULT, op, a.a[idx], b.a[idx],
+                                                         rnd), f"{op} {fmt} {rnd} vs gmpy2",
+                                    a.a[idx], b.a[idx])
+    if fmt.exp_bits >= 8:                    # tiny ranges rarely allow the shortcuts
+        assert taken["safe_mul"] > 0 and taken["safe_sub"] > 0, taken
+        if fmt.frac_bits <= 40:
+            assert taken["exact"] > 0, taken
+
+
+@pytest.mark.parametrize("fmt", [Format(8, 10), Format(8, 23), Format(11, 30), Format(11, 45),
+                                 Format(10, 40, "ftz")], ids=fmt_id)
+def test_bounds_shortcuts_at_their_limits(fmt):
+    """At the limits the bounds are checked against (operand spreads of 51 - M .. 54 - M
+    binades, whose extreme differences need 53 .. 56 bits; E11 products between 2^-1000
+    and 2^-940, where Dekker's partial products underflow), sub and mul equal the
+    general path in every direction."""
+    rng = rng_for("bounds-limits", fmt)
+    M = fmt.frac_bits
+    fast, gen = NumpyArith(fmt), NumpyArith(fmt, paths="general")
+    top = 2 - 2.0 ** -M
+    for d in range(max(51 - M, 0), 55 - M):
+        hi = int(rng.integers(fmt.emin + d + 1, fmt.emax))
+        # the widest differences: a just below 2^hi against b just above 2^(hi - d)
+        sig = 1 + rng.integers(0, 1 << M, 300) * 2.0 ** -M
+        x = np.ldexp(np.where(rng.random(300) < 0.5, top, sig), hi - 1)
+        y = np.ldexp(np.where(rng.random(300) < 0.5, 1 + 2.0 ** -M, sig), hi - d)
+        x[0], y[0] = 2.0 ** (hi - d), 2.0 ** hi              # the bounds reach both ends
+        x *= np.where(rng.random(300) < 0.5, -1.0, 1.0)
+        # 2^hi against -(1 + 2^-M) 2^(hi - d): the difference needs d + M + 2 bits
+        x[1:20], y[1:20] = 2.0 ** hi, -(1 + 2.0 ** -M) * 2.0 ** (hi - d)
+        x[20:40], y[20:40] = -(1 + 2.0 ** -M) * 2.0 ** (hi - d), 2.0 ** hi
+        a, b = fast.convert(fast.input(x), rnd=Round.NEAREST), \
+            fast.convert(fast.input(y), rnd=Round.NEAREST)
+        for rnd in Round:
+            for p, q in ((a, b), (b, a)):
+                got = fast.sub(p, q, rnd=rnd).a
+                assert_same(got, gen.sub(NVal(p.a), NVal(q.a), rnd=rnd).a,
+                            f"sub {fmt} spread {d} {rnd}", p.a, q.a)
+    if fmt.exp_bits == 11:
+        for t in range(-1000, -930, 7):
+            e1 = rng.integers(t // 2 - 3, t // 2 + 3, 300)
+            x = np.ldexp(1 + rng.integers(0, 1 << M, 300) * 2.0 ** -M, e1)
+            y = np.ldexp(1 + rng.integers(0, 1 << M, 300) * 2.0 ** -M, t - e1)
+            # products within a unit of 2^-2p of a grid point: a lost bit of Dekker's
+            # error flips the directed rounding
+            x[:100], y[:100] = st.near_points(fmt, rng, 100, (t, t + 1), balanced=True)
+            a, b = fast.convert(fast.input(x), rnd=Round.UP), \
+                fast.convert(fast.input(y), rnd=Round.DOWN)
+            for rnd in Round:
+                assert_same(fast.mul(a, b, rnd=rnd).a, gen.mul(NVal(a.a), NVal(b.a), rnd=rnd).a,
+                            f"mul {fmt} near 2^{t} {rnd}", a.a, b.a)
+
+
+@pytest.mark.parametrize("fmt", BOUNDS_FORMATS, ids=fmt_id)
+def test_bounds_hold(fmt):
+    """Every value's bounds hold: each lane is +-0 or finite with 2^lo <= |v| <= 2^hi,
+    through random chains of convert, sub, mul, neg, select, min and max (both flushes)."""
+    rng = rng_for("bounds-hold", fmt)
+    for trial in range(16):
+        flush = "directed" if trial % 2 else "zero"
+        ar = NumpyArith(fmt, Semantics(nan_minmax=["ignore", "propagate", "ternary"][trial % 3],
+                                       ftz_convert=flush, ftz_ops=flush))
+        width = int(rng.choice([2, 10, 60]))
+        vals = [ar.convert(ar.input(windowed_inputs(fmt, rng, 300, width)[:250]), rnd=r)
+                for r in Round for _ in range(2)]
+        vals = [v for v in vals if v.a.shape == (250,)] + [ar.const(0.0), ar.const(1.0)]
+        # neighbours at the bottom of a window: their difference is the least quantum
+        lo = int(rng.integers(max(fmt.emin - 2, -1000), fmt.emax - 2))
+        k = rng.integers(0, 8, 250)
+        base = np.ldexp(1 + k * 2.0 ** -fmt.frac_bits, lo)
+        vals += [ar.convert(ar.input(base), rnd=Round.NEAREST),
+                 ar.convert(ar.input(base * (1 + 2.0 ** -fmt.frac_bits)), rnd=Round.NEAREST),
+                 ar.convert(ar.input(np.ldexp(1 + (k + 1) * 2.0 ** -fmt.frac_bits, lo)),
+                            rnd=Round.NEAREST)]
+        for _ in range(40):
+            p, q = (vals[i] for i in rng.integers(0, len(vals), 2))
+            op = rng.choice(["sub", "mul", "neg", "select", "min", "max"])
+            rnd = list(Round)[int(rng.integers(0, 3))]
+            if op in ("sub", "mul"):
+                v = getattr(ar, op)(p, q, rnd=rnd)
+            elif op == "neg":
+                v = ar.neg(p)
+            elif op == "select":
+                v = ar.select(ar.lt(p, q), p, q)
+            else:
+                v = getattr(ar, op)(p, q)
+            vals.append(v)
+            if v.bounds is None:
+                continue
+            mag = np.abs(v.a)
+            nz = mag[mag != 0]
+            assert np.isfinite(v.a).all(), (op, v.bounds)
+            lo, hi = v.bounds
+            if lo > hi:                           # only zeros
+                assert nz.size == 0, (op, v.bounds)
+                continue
+            with np.errstate(over="ignore", under="ignore"):
+                assert (nz >= np.ldexp(1.0, lo)).all() and (nz <= np.ldexp(1.0, hi)).all(), \
+                    (op, v.bounds, nz.min(), nz.max())
+
+
 # --- literal regression cases ---------------------------------------------------------------------
 DBL_MAX = float(np.finfo(float).max)
 REGRESSIONS = [

@@ -165,6 +165,15 @@ def _bounds_union(p: tuple[int, int] | None, q: tuple[int, int] | None
     return min(p[0], q[0]), max(p[1], q[1])
 
 
+def _rounded_bounds(g: "_Grid", lo: int, hi: int) -> tuple[int, int] | None:
+    """The bounds of the rounded values of exact magnitudes in [2^lo, 2^hi] (or zero):
+    rounding keeps a non-zero result >= 2^lo (2^lo is on the grid, or every non-zero
+    result is above it) and <= 2^hi, except that a magnitude below the least positive
+    value may become that value; None if the result may overflow to inf."""
+    hi = max(hi, g.e_minpos)
+    return (lo, hi) if hi <= g.emax else None
+
+
 def _exponents(least: float, top: float) -> tuple[int, int]:
     """(floor(log2 least), ceil(log2 top)) of positive finite floats."""
     m, e = math.frexp(top)
@@ -225,6 +234,10 @@ class _Grid:
         self.range_sticky = _range(lo_normal + 1, hi_normal if not self.e11 else _pat(2.0 ** 1023))
         # Dekker on raw E11 operands: no underflow of the partial products, no overflow
         self.range_dekker11 = _range(_pat(2.0 ** -900), _pat(2.0 ** 1000))
+        # a magnitude <= 2^hi rounds to at most 2^hi, or to the least positive value when
+        # 2^hi is below it (RTP of a tiny value gives the least subnormal; FTZ's directed
+        # flush gives 2^emin): the exponent of that value
+        self.e_minpos = self.emin if self.ftz else self.emin - self.M
         # the same ranges as exponents (lo, hi) of magnitude bounds 2^lo <= |s| <= 2^hi
         # (NVal.bounds) that imply every lane is inside: hi < the exclusive upper ends
         big = 1 << 30
@@ -630,8 +643,8 @@ class NumpyArith(Arith):
             bounds = _stats_bounds(stats[1], stats[2])
             # rounding moves a magnitude to at most the next power of two; it may reach
             # inf (so no bounds) unless that power is at most 2^emax
-            if bounds is not None and bounds != ZEROS and bounds[1] > g.emax:
-                bounds = None
+            if bounds is not None and bounds != ZEROS:
+                bounds = _rounded_bounds(g, *bounds)
             if g.binary64:
                 neg_mask = hard = None
             else:
@@ -688,7 +701,7 @@ class NumpyArith(Arith):
         lo_r, hi_r = lo - g.M, hi + 1                # |a - b| <= 2^(hi + 1)
         rng = g.exp_exact if exact else g.exp_sticky
         safe = lo_r >= rng[0] and hi_r <= rng[1]
-        return exact, safe, (lo_r, hi_r) if hi_r <= g.emax else None
+        return exact, safe, _rounded_bounds(g, lo_r, hi_r)
 
     def _sub(self, x: np.ndarray, y: np.ndarray, rnd: Round, exact: bool = False,
              safe: bool = False) -> np.ndarray:
@@ -778,7 +791,7 @@ class NumpyArith(Arith):
         # E11 Dekker: the split of an operand near DBL_MAX would overflow
         safe = lo >= rng[0] and hi <= rng[1] and (
             g.exact_products or not g.e11 or max(p[1], q[1]) <= 1022)
-        return safe, (lo, hi) if hi <= g.emax else None
+        return safe, _rounded_bounds(g, lo, hi)
 
     def _product(self, a: NVal, b: NVal) -> list:
         """[b, fl(a*b), its exact error (None: the product is exact), the lanes the fast
