@@ -71,3 +71,88 @@ CASES: list[Case] = [
         why="the same grazing ray through the interval test: box_max.z rounds up (RTP) to -3, "
             "so the slabs still overlap"),
 ]
+
+# --- prover counterexamples, kept as regression vectors (`raabb prove` found each one and
+# replayed it; robust's changes in raabb/algorithms/interval.py remove them) -------------------
+PROPAGATE = Semantics(nan_minmax="propagate")
+
+
+def _pair(name, vector, fmt, sem, why_interval, why_robust, broken="interval"):
+    return [
+        Case(name=f"{name}-{broken}", vector=vector, fmt=fmt, sem=sem, algorithm=broken,
+             expected_hit=False, exact_hit=True, why=why_interval),
+        Case(name=f"{name}-robust", vector=vector, fmt=fmt, sem=sem, algorithm="robust",
+             expected_hit=True, exact_hit=True, why=why_robust),
+    ]
+
+
+CASES += _pair(
+    "nan-propagate-e8m23-reciprocal-overflows",
+    vec(("0x1p+0", "0x0p+0", "0x0p+0"), ("-0x1.fffffffffffffp+1023", "0x1p+0", "0x1p+0"),
+        ("0x1.8p-1", "-0x1p+0", "-0x1p+0"), ("0x1p+0", "0x1p+0", "0x1p+0"),
+        (False, True, True)),
+    Format(8, 23), PROPAGATE,
+    "id = -DBL_MAX is below -Omega, so idLOW = -inf; the origin sits on the box maximum "
+    "(x0LOW = x2UP), the strict split takes sub2 * idLOW = 0 * -inf = NaN as t_near, and "
+    "NaN-propagating max units make t_min NaN: a false miss (raabb prove, E8M23, binary64 "
+    "inputs)",
+    "robust's non-strict split (x0LOW >= x2UP) multiplies by the finite idUP instead: no NaN")
+
+CASES += _pair(
+    "nan-propagate-e5m3-half-inputs",
+    vec(("-0x1.ap-13", "0x0p+0", "0x0p+0"), ("0x1.fp+15", "0x1p+0", "0x1p+0"),
+        ("-0x1.ap-13", "-0x1p+0", "-0x1p+0"), ("-0x1p-17", "0x1p+0", "0x1p+0"),
+        (False, True, True)),
+    Format(5, 3), PROPAGATE,
+    "binary16 inputs: id = 63488 exceeds E5M3's Omega = 61440, so idUP = +inf; the origin is on "
+    "the box minimum, sub1 = 0 and 0 * inf = NaN under NaN propagation: a false miss",
+    "robust's non-strict split uses idLOW (finite) for the origin on the face")
+
+CASES += _pair(
+    "ftz-plain-e5m3-product-flushed",
+    vec(("0x1.cad7a8963c788p+7", "-0x1.3b090a275d228p+5", "-0x1.a177ec0ef41f0p+4"),
+        ("-0x1.56d2c1aa793d5p+11", "0x1.979914716ec87p-18", "0x1p+0"),
+        ("0x1.cad7a8961742cp+7", "-0x1.3ef288971ac42p+5", "-0x1.b177ec0ef41f0p+4"),
+        ("0x1.cad7a896332b1p+7", "-0x1.371f8bb79f80ep+5", "-0x1.9177ec0ef41f0p+4")),
+    Format(5, 3, "ftz"), DEFAULT_SEMANTICS,
+    "plain flush-to-zero: a tiny reciprocal's RTP bound and the tiny products flush to +0, "
+    "below the exact values, so t_far falls under another axis's t_near: a false miss",
+    "robust's directed flush turns a +0 from RTP into the least normal: RTP >= x again")
+
+CASES += _pair(
+    "printed-pseudocode-e8m7-origin-above",
+    vec(("0x1p+0", "0x0p+0", "0x0p+0"), ("-0x1.fep+127", "0x1p+0", "0x1p+0"),
+        ("0x1.5p-2", "0x0p+0", "-0x1p+0"), ("0x1.6p-2", "0x1.5p+127", "0x1p+0"),
+        (False, False, True)),
+    Format(8, 7), DEFAULT_SEMANTICS,
+    "negative direction, origin above the box: the printed sub1 * idUP overestimates t_near "
+    "(it is the far plane's parameter), so t_min > t_max: a false miss at every width",
+    "the authors' sub2 * idUP (kept by robust) is a lower bound", broken="interval-as-printed")
+
+CASES += [
+    Case(name="naive-e8m7-reciprocal-underflows", algorithm="naive", expected_hit=False,
+         exact_hit=True, fmt=Format(8, 7), sem=DEFAULT_SEMANTICS,
+         vector=vec(("0x1p+0", "0x0p+0", "0x0p+0"), ("0x1p-135", "0x1p+0", "0x1p+0"),
+                    ("0x1p+1", "-0x1p+0", "-0x1p+0"), ("0x1.fep+127", "0x1p+0", "0x1p+0"),
+                    (False, True, True)),
+         why="inv_dir = 2^-135 rounds to nearest to a subnormal and the product (x2 - x0)*inv "
+             "underflows to 0 at E8M7, so t_far = 0 fails t_far > 0: a false miss"),
+    Case(name="naive-e8m7-grazing-ray", algorithm="naive", expected_hit=False, exact_hit=True,
+         fmt=Format(8, 7), sem=DEFAULT_SEMANTICS,
+         vector=vec(("-0x1.2b98523c31604p+8", "0x1.d93c60b80c570p+7", "0x1.ae24a19fa73c8p+7"),
+                    ("0x1p+0", "0x1.5b868bd113bb3p+4", "0x1.23544dbf4441ap+5"),
+                    ("-0x1.2c98523c31604p+8", "0x1.d91853271db44p+7", "0x1.ae3a229475df6p+7"),
+                    ("-0x1.2a98523c31604p+8", "0x1.d9606e48faf9cp+7", "0x1.ae7aa572e1c81p+7"),
+                    (True, False, False)),
+         why="a ray that enters the z-slab where it leaves the y-slab (relative margin 2^-45): "
+             "rounding to nearest moves the two parameters past each other (raabb prove's "
+             "near-touching search)"),
+    Case(name="interval-e8m7-grazing-ray-kept", algorithm="interval", expected_hit=True,
+         exact_hit=True, fmt=Format(8, 7), sem=DEFAULT_SEMANTICS,
+         vector=vec(("-0x1.2b98523c31604p+8", "0x1.d93c60b80c570p+7", "0x1.ae24a19fa73c8p+7"),
+                    ("0x1p+0", "0x1.5b868bd113bb3p+4", "0x1.23544dbf4441ap+5"),
+                    ("-0x1.2c98523c31604p+8", "0x1.d91853271db44p+7", "0x1.ae3a229475df6p+7"),
+                    ("-0x1.2a98523c31604p+8", "0x1.d9606e48faf9cp+7", "0x1.ae7aa572e1c81p+7"),
+                    (True, False, False)),
+         why="the same grazing ray through the interval test: directed rounding keeps the hit"),
+]
