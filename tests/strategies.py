@@ -45,10 +45,6 @@ def _signs(rng: np.random.Generator, n: int) -> np.ndarray:
     return np.where(rng.random(n) < 0.5, -1.0, 1.0)
 
 
-def _pow2(e: np.ndarray) -> np.ndarray:
-    return np.ldexp(1.0, np.asarray(e, dtype=np.int64))
-
-
 def boundary_values(fmt: Format) -> np.ndarray:
     """The format's landmark magnitudes (positive): least subnormal, least normal,
     largest subnormal, 1, Omega, and powers of two at the ends of the range."""

@@ -357,7 +357,7 @@ def test_convert_nan_payloads():
         check_convert(fmt, x)
 
 
-# --- an independent oracle: exact rationals ---------------------------------------------------------
+# --- an independent oracle: exact rationals ---------------------------------------------
 ORACLE_FORMATS = [Format(2, 1), Format(3, 2, "ftz"), Format(5, 10), Format(8, 23, "ftz"),
                   Format(10, 27), Format(11, 7), Format(11, 52), Format(11, 51, "ftz")]
 _ROUND = {Round.NEAREST: "rne", Round.UP: "rtp", Round.DOWN: "rtn"}
@@ -541,7 +541,7 @@ def test_mpfr_nan_constant_keeps_its_sign():
     assert set(seen) == {(True, False)}
 
 
-# --- constants, discipline, plumbing ---------------------------------------------------------------
+# --- constants, discipline, plumbing --------------------------------------------------
 @pytest.mark.parametrize("fmt", [Format(5, 10), Format(5, 10, "ftz"), Format(11, 52), Format(2, 1)],
                          ids=fmt_id)
 def test_const_accepts_what_mpfr_accepts(fmt):

@@ -44,6 +44,7 @@ import functools
 import math
 import os
 import platform
+import struct
 from typing import Any
 
 import numpy as np
@@ -55,7 +56,6 @@ from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
 I64 = np.int64
 F64 = np.float64
 U64 = np.uint64
-SIGN = I64(-(1 << 63))            # the sign bit of a binary64 pattern
 ABS = I64((1 << 63) - 1)          # everything but the sign bit
 FRAC = I64((1 << 52) - 1)         # the 52 fraction bits
 _ONE = I64(1)
@@ -290,8 +290,7 @@ def _stats_bounds(top: int, least: int) -> tuple[int, int] | None:
         return None
     if least == _NO_NONZERO:
         return ZEROS
-    v = np.array([least, top], dtype=I64).view(F64)
-    return _exponents(float(v[0]), float(v[1]))
+    return _exponents(*struct.unpack("<2d", struct.pack("<2q", least, top)))
 
 
 def _hard_lanes(bits: np.ndarray, rng: tuple[Any, Any], zero_ok: bool = False,
