@@ -26,9 +26,16 @@ a carry crosses into the next binade. Values below half the least subnormal quan
 Two paths compute this. :func:`_general_*` handles every lane, for every format and
 semantics (frexp-normalised, per-lane ``sh``). The fast paths of :class:`NumpyArith`
 apply where ``sh`` is one constant: a cheap test on the binary64 result's exponent
-field picks the lanes (usually all) where the fast formula is provably the same, and
-the rest (zeros, subnormals, huge, tiny, NaN, inf) go through the general path. Tests
-check both paths against gmpy2 bit for bit (``paths="general"`` forces the general one).
+field (two reductions) picks the lanes (usually all) where the fast formula is provably
+the same, and the rest (subnormals, huge, tiny, NaN, inf; zeros where they may hide an
+underflow) go through the general path. Tests check both paths against gmpy2 bit for
+bit (``paths="general"`` forces the general one).
+
+Shortcuts that change no result: every value carries magnitude bounds (``NVal.bounds``,
+from the statistics of its inputs) that can prove, for a whole array, that a difference
+is exact in binary64 (no TwoSum) or that every lane is inside the fast range (no test);
+a product rounded in two directions is computed once (memoised on its operands, with
+the Dekker splits); each input is gathered and analysed once for both directions.
 
 Allocation: an operation allocates its result and a few temporaries. With glibc's
 default heap trimming, freed arrays are returned to the kernel and every new array
