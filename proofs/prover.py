@@ -175,6 +175,17 @@ def _run_task(i: int) -> dict:
         return {"status": "unknown", "seconds": time.monotonic() - t0, "detail": f"z3 error: {e}"}
 
 
+def abstract_solver() -> z3.Solver:
+    """The solver for abstract (QF_NRA + booleans) queries.
+
+    Preprocessing first -- constant propagation, solving the many defining equations of
+    the abstract values, eliminating unconstrained terms -- then z3's SMT core with its
+    nonlinear arithmetic. Measured on robust's A-near at E11M23: 1.9 s -> 0.34 s for two
+    cases. Models are translated back through the tactics' model converters.
+    """
+    return z3.Then("simplify", "propagate-values", "solve-eqs", "elim-uncnstr", "smt").solver()
+
+
 def _check(solver: z3.Solver) -> str:
     r = solver.check()
     if r == z3.unsat:
@@ -198,7 +209,7 @@ def _solve_axis(task: dict, t0: float) -> dict:
     (q,) = axis_queries(task["alg"], task["fmt"], task["sem"], task["inputs"], task["contract"],
                         goals=(task["lemma"],))
     h = q.inputs[0]
-    s = z3.Solver()
+    s = abstract_solver()
     s.set(timeout=max(1, int(task["timeout"] * 1000)))
     s.add(*q.assertions)
     s.add(_case_constraint(task["case"], h))
@@ -219,7 +230,7 @@ def _solve_whole(task: dict, t0: float) -> dict:
     from proofs.statements import whole_query
 
     q = whole_query(task["alg"], task["fmt"], task["sem"], task["inputs"])
-    s = z3.Solver()
+    s = abstract_solver()
     s.set(timeout=max(1, int(task["timeout"] * 1000)))
     s.add(*q.assertions)
     _export(task, "W", s.to_smt2())
@@ -427,7 +438,7 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
     model = rounding_model_basis(fmt, sem)
 
     def solve_here(q, name: str) -> tuple[str, float, z3.ModelRef | None]:
-        s = z3.Solver()
+        s = abstract_solver()
         s.set(timeout=max(1, int(max(0.5, deadline - time.monotonic()) * 1000)))
         s.add(*q.assertions)
         if export_smt2:
