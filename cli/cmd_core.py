@@ -175,7 +175,7 @@ def plot_sweep(rows: list[dict], path: str) -> None:
 @click.option("--workload", default="uniform", show_default=True,
               help="One of " + ", ".join(vectors_mod.WORKLOADS) + ".")
 @click.option("--n", "n_text", default="1000000", show_default=True,
-              help=f"Vectors per format, 1..{sweep_mod.N_MAX:.0e} (1e6 and 1_000_000 work).")
+              help=f"Vectors per format, 1..{sweep_mod.N_MAX_TEXT} (1e6 and 1_000_000 work).")
 @click.option("--seed", "seed_text", default="0", show_default=True,
               help="Workload seed, 0..2^64-1.")
 @click.option("--subnormals", default="ieee", show_default=True,
@@ -208,8 +208,7 @@ def sweep_cmd(mant: str, exp_: str, algorithm: str, workload: str, n_text: str, 
     fmts = formats_from(mant_list(mant), exp_list(exp_), subnormals_arg(subnormals))
     algs = algorithms.parse_list(algorithm)
     vectors_mod.get_workload(workload)
-    n = int_arg(n_text, "--n", 1, sweep_mod.N_MAX, f"an integer in 1..{sweep_mod.N_MAX:.0e}"
-                .replace("e+", "e"))
+    n = int_arg(n_text, "--n", 1, sweep_mod.N_MAX, f"an integer in 1..{sweep_mod.N_MAX_TEXT}")
     seed = int_arg(seed_text, "--seed", 0, vectors_mod.SEED_MAX, "an integer in 0..2^64-1")
     jobs = int_arg(jobs_text, "--jobs", 1, 1024)
     chunk = None if chunk_text is None else int_arg(chunk_text, "--chunk", 1, 2**24)

@@ -82,8 +82,9 @@ DEFAULT_CHUNK = 8 * SHARD_SIZE
 BLOCK = 16384
 #: false-miss vectors kept per row (the count is always exact)
 FALSE_MISS_CAP = 1000
-#: the largest n a sweep accepts
+#: the largest n a sweep accepts (and how messages write it)
 N_MAX = 10**11
+N_MAX_TEXT = "1e11"
 #: z for a 95 % two-sided interval
 Z95 = 1.959963984540054
 #: the algorithms the authors' RTL implements (the synthesis data describe them)
@@ -364,7 +365,7 @@ def _run_task(task: _Task) -> dict[tuple[str, int, int, str], dict[str, Any]]:
 # --- the engine --------------------------------------------------------------------------------
 def _check_n(n: Any) -> int:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= N_MAX:
-        raise InvalidParameter("--n", f"an integer in 1..{N_MAX:.0e}".replace("e+", "e"), n)
+        raise InvalidParameter("--n", f"an integer in 1..{N_MAX_TEXT}", n)
     return int(n)
 
 
