@@ -536,7 +536,7 @@ def _tiny_dir(rng: np.random.Generator, m: int) -> Vectors:
     # |inv| = 2^e times a factor within a few ulps of 1, or of (2 - 2^-M) (Omega's significand)
     sig = np.where(rng.random((m, 3)) < 0.5, 1.0, 2.0 - np.ldexp(1.0, -rng.integers(1, 24, (m, 3))))
     sig = _ulps(sig, rng.integers(-2, 3, (m, 3)))
-    mag = np.ldexp(sig, np.minimum(e, 1023) - (sig >= 2.0))
+    mag = np.ldexp(sig, e)       # sig < 2 and e <= 1023: finite
     inv = _signs(rng, (m, 3)) * mag
     return Vectors(v.origin, np.where(small, inv, v.inv_dir), lo, hi, v.parallel)
 
@@ -550,7 +550,6 @@ def _subnormal(rng: np.random.Generator, m: int) -> Vectors:
     sub_inv = rng.random((m, 3)) < 0.2
     inv = np.where(sub_inv, _signs(rng, (m, 3)) * np.ldexp(rng.uniform(0.5, 1, (m, 3)), -1030),
                    v.inv_dir)
-    # half of the vectors keep a plain origin at the box's scale (coordinates near zero)
     return Vectors(v.origin, inv, lo, hi, v.parallel)
 
 
