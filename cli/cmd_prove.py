@@ -109,10 +109,16 @@ def _solver() -> str:
               help="Write every query to this directory (SMT-LIB 2).")
 @click.option("--no-cache", is_flag=True, help="Do not read or write the proof cache.")
 @click.option("--table", is_flag=True,
-              help="One line per format: verdict and proof time (with --json, a list).")
+              help="One line per format: verdict, proof time and the estimator's false-hit "
+                   "rate beside it (with --json, a list).")
+@click.option("--table-n", type=int, default=100_000, show_default=True,
+              help="With --table: vectors of the uniform workload for the false-hit rate "
+                   "(0: none).")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="With --table: write a PNG of proof time (and false-hit rate) against M.")
 @handle_errors
 def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosscheck,
-              search_budget, as_json, export_smt2, no_cache, table, **kw):
+              search_budget, as_json, export_smt2, no_cache, table, table_n, plot, **kw):
     """Prove that ALGORITHM never falsely misses at each format, or show a counterexample.
 
     Theorem: for every input vector of the input format (finite; box min <= max; a
@@ -125,7 +131,14 @@ def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosschec
     alg = algorithms.get(algorithm)
     inp = parse_input_format(inputs)
     fmts = [Format(e, m, subnormals) for e in exp_list(exp) for m in mant_list(mant)]
+    if table_n < 0 or table_n > 10**9:
+        from raabb.errors import InvalidParameter
+        raise InvalidParameter("--table-n", "an integer in 0..10^9", table_n)
+    if plot and not table:
+        from raabb.errors import InvalidParameter
+        raise InvalidParameter("--plot", "used with --table", plot)
     verdicts = []
+    rates: list[float | None] = []
     tty = sys.stderr.isatty() and not as_json
     for fmt in fmts:
         bar = _bar(1, tty)
@@ -145,19 +158,67 @@ def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosschec
             if bar is not None:
                 bar.close()
         verdicts.append(v)
+        rate = _false_hit_rate(alg, fmt, sem, table_n) if table and table_n else None
+        rates.append(rate)
         if not as_json:
             if table:
+                fh = f"{rate:.3e}" if rate is not None else "-"
                 click.echo(f"{v.algorithm:20s} {fmt.name:12s} {v.verdict:15s} {v.seconds:8.2f} s"
-                           + (" cached" if v.cached else ""))
+                           f"   false-hit rate {fh}" + (" (cached proof)" if v.cached else ""))
             else:
                 click.echo(render_verdict(v))
                 if len(fmts) > 1:
                     click.echo("")
     if as_json:
         docs = [v.as_dict() for v in verdicts]
+        if table:
+            for d, rate in zip(docs, rates):
+                d["false_hit_rate"] = rate
+                d["false_hit_rate_n"] = table_n
         click.echo(json.dumps(docs[0] if len(docs) == 1 and not table else docs, indent=2))
+    if plot:
+        _plot_table(verdicts, rates, plot)
     codes = {v.exit_code for v in verdicts}
     sys.exit(1 if 1 in codes else 3 if 3 in codes else 0)
+
+
+def _false_hit_rate(alg, fmt, sem, n: int) -> float | None:
+    """The estimator's false-hit rate at fmt on n uniform vectors (seed 0)."""
+    from raabb.sweep import run_sweep
+
+    res = run_sweep([fmt], [alg], "uniform", n, 0, sem)
+    return res.rows[0].false_hit_rate
+
+
+def _plot_table(verdicts, rates, path: str) -> None:
+    """Proof time against M, one line per E; false-hit rate on the right axis."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax2 = ax.twinx() if any(r is not None for r in rates) else None
+    for e in sorted({v.fmt.exp_bits for v in verdicts}):
+        pts = [(v.fmt.frac_bits, v.seconds, r, v.verdict) for v, r in zip(verdicts, rates)
+               if v.fmt.exp_bits == e]
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=f"proof time, E={e}")
+        for m, t, _, verdict in pts:
+            if verdict != "proved":
+                ax.annotate(verdict[:2], (m, t), fontsize=7)
+        if ax2 is not None:
+            ax2.semilogy([p[0] for p in pts if p[2]], [p[2] for p in pts if p[2]], ls="--",
+                         marker=".", label=f"false-hit rate, E={e}")
+    ax.set_xlabel("mantissa bits M (wF)")
+    ax.set_ylabel("proof time (s)")
+    ax.set_title(f"raabb prove: {verdicts[0].algorithm}")
+    ax.legend(loc="upper left", fontsize=7)
+    if ax2 is not None:
+        ax2.set_ylabel("false-hit rate (uniform)")
+        ax2.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def register(main: click.Group) -> None:
