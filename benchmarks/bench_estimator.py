@@ -126,9 +126,9 @@ def main(argv: list[str] | None = None) -> int:
         for m in (int(x) for x in args.mant.split(",")):
             fmt = Format(e, m)
             # correctness first: the estimator's decisions are the gmpy2 model's
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             ref = np.array([decide_scalar(alg, fmt, sample, i)[0] for i in range(len(sample))])
-            scalar_rate = len(sample) / (time.perf_counter() - t0)
+            scalar_rate = len(sample) / (time.process_time() - t0)
             got = decide(alg, fmt, sample)
             if not np.array_equal(got, ref):
                 print(f"{fmt}: numpy and gmpy2 disagree on rows "

@@ -583,6 +583,10 @@ def _as_result(t: np.ndarray) -> np.ndarray:
     return t.view(F64)
 
 
+#: validated constants per format: (read-only 0-d array, bounds), keyed by format and bits
+_CONSTS: dict = {}
+
+
 class NumpyArith(Arith):
     """The numpy backend: one call evaluates a whole array of tests, bit-exact with gmpy2.
 
@@ -881,17 +885,25 @@ class NumpyArith(Arith):
 
     def const(self, value: float) -> NVal:
         v = float(value)
-        if np.isfinite(v) and v != 0:
-            # representable: rounding it up and down (FTZ: flushing to zero) gives itself
-            x = np.array([v])
-            for r in (UP, DOWN):
-                if _general_convert(self._g, x, r, False)[0] != v:
-                    raise InvalidParameter("constant", f"a value of {self.fmt.name}", value)
-        if v == 0:
-            return NVal(np.array(v, F64), ZEROS)     # +-0 as given
-        if not np.isfinite(v):
-            return NVal(np.array(v, F64))            # +-inf, NaN as given: no bounds
-        return NVal(np.array(v, F64), _exponents(abs(v), abs(v)))
+        key = (self._g, struct.pack("<d", v))        # the bits: -0 and +0 differ
+        hit = _CONSTS.get(key)
+        if hit is None:
+            if np.isfinite(v) and v != 0:
+                # representable: rounding it up and down (FTZ: flushing to zero) gives itself
+                x = np.array([v])
+                for r in (UP, DOWN):
+                    if _general_convert(self._g, x, r, False)[0] != v:
+                        raise InvalidParameter("constant", f"a value of {self.fmt.name}", value)
+            arr = np.array(v, F64)                   # +-0, +-inf, NaN: as given
+            arr.flags.writeable = False
+            if v == 0:
+                bounds = ZEROS
+            elif not np.isfinite(v):
+                bounds = None                        # +-inf, NaN: no bounds
+            else:
+                bounds = _exponents(abs(v), abs(v))
+            hit = _CONSTS[key] = (arr, bounds)
+        return NVal(*hit)                            # a fresh NVal: memos are not shared
 
     def const_bool(self, value: bool) -> NBool:
         return NBool(np.array(bool(value)))
