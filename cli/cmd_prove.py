@@ -61,6 +61,12 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
                     "violated": "bit-precise cross-check: reachable (witness used)",
                     "unknown": "bit-precise cross-check: not finished in its time box"}[items[0].status]
         out.append(f"  {name:18s} {status:9s} {cases:8s} {secs:7.2f} s  {note}{more}")
+    asked = [lm for lm in v.lemmas if lm.second]
+    if asked:
+        agree = sum(lm.second == lm.status for lm in asked)
+        unknown = sum(lm.second == "unknown" for lm in asked)
+        out.append(f"second solver: agrees on {agree} of {len(asked)} queries it was asked "
+                   f"({unknown} not finished in its time box; no disagreement)")
     cx = v.counterexample
     if cx is not None:
         out.append(f"counterexample (found by {cx.found_by}; replayed: exact reference HIT, "
@@ -108,6 +114,11 @@ def _solver() -> str:
 @click.option("--export-smt2", type=click.Path(file_okay=False), default=None,
               help="Write every query to this directory (SMT-LIB 2).")
 @click.option("--no-cache", is_flag=True, help="Do not read or write the proof cache.")
+@click.option("--solver", "second_solver", type=click.Choice(["cvc5", "bitwuzla"]), default=None,
+              help="A second solver for every query it can answer (cvc5: all; bitwuzla: the "
+                   "bit-precise ones); a disagreement with z3 is an error, never a verdict.")
+@click.option("--solver-timeout", type=float, default=30.0, show_default=True,
+              help="The second solver's time box per query (s).")
 @click.option("--table", is_flag=True,
               help="One line per format: verdict, proof time and the estimator's false-hit "
                    "rate beside it (with --json, a list).")
@@ -118,7 +129,8 @@ def _solver() -> str:
               help="With --table: write a PNG of proof time (and false-hit rate) against M.")
 @handle_errors
 def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosscheck,
-              search_budget, as_json, export_smt2, no_cache, table, table_n, plot, **kw):
+              search_budget, as_json, export_smt2, no_cache, table, table_n, plot,
+              second_solver, solver_timeout, **kw):
     """Prove that ALGORITHM never falsely misses at each format, or show a counterexample.
 
     Theorem: for every input vector of the input format (finite; box min <= max; a
@@ -153,7 +165,8 @@ def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosschec
         try:
             v = prove(alg, fmt, sem, inp, timeout=timeout, jobs=jobs, crosscheck=crosscheck,
                       search_budget=search_budget, export_smt2=export_smt2,
-                      use_cache=not no_cache, on_progress=progress)
+                      use_cache=not no_cache, on_progress=progress,
+                      second_solver=second_solver, second_timeout=solver_timeout)
         finally:
             if bar is not None:
                 bar.close()

@@ -33,6 +33,7 @@ import math
 import multiprocessing
 import os
 import pathlib
+import tempfile
 import time
 from collections.abc import Callable
 from fractions import Fraction
@@ -66,6 +67,7 @@ class LemmaResult:
     seconds: float
     kind: str = "abstract"          # abstract (QF_NRA) | bit-precise (QF_FP)
     detail: str = ""
+    second: str = ""                # the second solver's answer, if one was asked
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -195,6 +197,27 @@ def _check(solver: z3.Solver) -> str:
     return "unknown"
 
 
+def _second(task: dict, solver: z3.Solver, status: str, kind: str, name: str) -> dict:
+    """Ask the second solver (if any) about the same query; record its answer."""
+    from proofs import second
+
+    other = task.get("second")
+    if not other or status == "unknown" or not second.supports(other, kind):
+        return {}
+    t0 = time.monotonic()
+    answer, text = second.opinion(other, list(solver.assertions()), task.get("second_timeout", 30.0),
+                                  kind=kind)
+    out = {"second": answer, "second_seconds": time.monotonic() - t0}
+    if answer != "unknown" and answer != status:
+        d = pathlib.Path(task.get("export") or tempfile.mkdtemp(prefix="raabb-disagreement-"))
+        d.mkdir(parents=True, exist_ok=True)
+        path = d / f"{name}.{other}.smt2"
+        path.write_text(text)
+        (d / f"{name}.z3.smt2").write_text(solver.to_smt2())
+        out["disagreement"] = str(path)
+    return out
+
+
 def _export(task: dict, name: str, text: str) -> None:
     d = task.get("export")
     if d:
@@ -213,9 +236,11 @@ def _solve_axis(task: dict, t0: float) -> dict:
     s.set(timeout=max(1, int(task["timeout"] * 1000)))
     s.add(*q.assertions)
     s.add(_case_constraint(task["case"], h))
-    _export(task, f"{q.name}-{task['contract']}-{task['case']}", s.to_smt2())
+    name = f"{q.name}-{task['contract']}-{task['case']}"
+    _export(task, name, s.to_smt2())
     status = _check(s)
     out = {"status": status, "seconds": time.monotonic() - t0, "detail": q.statement}
+    out.update(_second(task, s, status, "abstract", name))
     if status == "violated":
         m = s.model()
         out["witness"] = _model_inputs(m, h)
@@ -236,6 +261,7 @@ def _solve_whole(task: dict, t0: float) -> dict:
     _export(task, "W", s.to_smt2())
     status = _check(s)
     out = {"status": status, "seconds": time.monotonic() - t0, "detail": q.statement}
+    out.update(_second(task, s, status, "abstract", "W"))
     if status == "violated":
         m = s.model()
         out["witness_axes"] = [_model_inputs(m, h) for h in q.inputs]
@@ -253,7 +279,7 @@ def _solve_cross(task: dict, t0: float) -> dict:
     ar = Z3FPArith(fmt, sem, inputs)
     srt = ar.in_sort
     o, inv, lo, hi = (z3.FP(n, srt) for n in ("o", "inv", "lo", "hi"))
-    par = z3.Bool("par")
+    par = z3.Bool("parallel_flag")  # not "par": a reserved word of SMT-LIB 2.6
     pre = [z3.Not(z3.fpIsNaN(v)) for v in (o, inv, lo, hi)]
     pre += [z3.Not(z3.fpIsInf(v)) for v in (o, inv, lo, hi)]
     pre += [z3.fpLEQ(lo, hi), z3.Or(par, z3.Not(z3.fpIsZero(inv)))]
@@ -276,6 +302,7 @@ def _solve_cross(task: dict, t0: float) -> dict:
     status = _check(s)
     out = {"status": status, "seconds": time.monotonic() - t0,
            "detail": f"bit-precise: an alive axis can give {goal}"}
+    out.update(_second(task, s, status, "bit-precise", f"X-{goal}"))
     if status == "violated":
         m = s.model()
         out["witness"] = {k: fp_to_float(m.eval(v, model_completion=True))
@@ -362,6 +389,7 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
           inputs: Format = FLOAT64, *, timeout: float = 120.0, jobs: int = 1,
           crosscheck: float = 2.0, search_budget: float = 20.0,
           export_smt2: str | None = None, use_cache: bool = True,
+          second_solver: str | None = None, second_timeout: float = 30.0,
           should_stop: Callable[[], bool] | None = None,
           on_progress: Callable[[int, int], None] | None = None) -> Verdict:
     """Prove no false miss for ``alg`` at ``fmt`` and ``sem``, or find a counterexample.
@@ -373,6 +401,9 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
         search_budget: seconds of counterexample search after an abstract failure.
         export_smt2: a directory to write every query to (SMT-LIB 2).
         use_cache: read and write the proof cache.
+        second_solver: ``cvc5`` or ``bitwuzla``: also ask this solver every query it can
+            answer; a disagreement with z3 raises :class:`SolverError` (queries saved).
+        second_timeout: its time box per query, seconds.
         should_stop: polled; when it returns true the work stops (raises Cancelled).
         on_progress: called as (queries done, queries planned).
     """
@@ -382,9 +413,12 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
         raise InvalidParameter("--timeout", "seconds in (0, 86400]", timeout)
     if not (0 <= crosscheck <= 3600):
         raise InvalidParameter("--crosscheck", "seconds in 0..3600", crosscheck)
+    from proofs.second import SOLVERS
+    if second_solver is not None and second_solver not in SOLVERS:
+        raise InvalidParameter("--solver", "one of " + ", ".join(SOLVERS), second_solver)
     t_start = time.monotonic()
     deadline = t_start + timeout
-    options = {"crosscheck": crosscheck > 0}
+    options = {"crosscheck": crosscheck > 0, "second_solver": second_solver}
     key = cache_key(alg, fmt, sem, inputs, options)
     cpath = cache_dir() / f"{key}.json"
     if use_cache and cpath.exists():
@@ -398,7 +432,8 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
     verdict = _prove_uncached(alg, fmt, sem, inputs, deadline=deadline, jobs=jobs,
                               crosscheck=crosscheck, search_budget=search_budget,
                               export_smt2=export_smt2, should_stop=should_stop,
-                              on_progress=on_progress)
+                              on_progress=on_progress, second_solver=second_solver,
+                              second_timeout=second_timeout)
     verdict.seconds = time.monotonic() - t_start
     if use_cache and verdict.verdict != "unknown":
         try:
@@ -430,7 +465,8 @@ def rounding_model_basis(fmt: Format, sem: Semantics) -> str:
 
 def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, *,
                     deadline: float, jobs: int, crosscheck: float, search_budget: float,
-                    export_smt2: str | None, should_stop, on_progress) -> Verdict:
+                    export_smt2: str | None, should_stop, on_progress,
+                    second_solver: str | None = None, second_timeout: float = 30.0) -> Verdict:
     from proofs.search import AxisWitness, search
     from proofs.statements import combine_query
 
@@ -449,7 +485,8 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
 
     contract = ""
     combine_rows: list[dict] = []
-    base = dict(alg=alg, fmt=fmt, sem=sem, inputs=inputs, export=export_smt2)
+    base = dict(alg=alg, fmt=fmt, sem=sem, inputs=inputs, export=export_smt2,
+                second=second_solver, second_timeout=second_timeout)
     tasks: list[dict] = []
     if alg.decomposed:
         for c in ("weak", "strong"):
@@ -491,6 +528,16 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
             pool.close(terminate=terminate)
             _TASKS.clear()
 
+    disagreements = [r for r in results.values() if r.get("disagreement")]
+    if disagreements:
+        d = disagreements[0]
+        raise SolverError(f"z3 and {second_solver} disagree on a query (z3: {d['status']}, "
+                          f"{second_solver}: {d['second']}); no verdict",
+                          saved=[x["disagreement"] for x in disagreements])
+
+    def note(r: dict) -> str:
+        return r.get("detail", "")
+
     witnesses: list[AxisWitness] = []
     any_unknown = False
     axis_failed = False
@@ -499,7 +546,7 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
         r = results.get(i, {"status": "unknown", "seconds": 0.0, "detail": "not run"})
         if t["kind"] == "axis":
             lemmas.append(LemmaResult(f"{t['lemma']}[{t['contract']}]", t["case"], r["status"],
-                                      r["seconds"], detail=r.get("detail", "")))
+                                      r["seconds"], detail=note(r), second=r.get("second", "")))
             if r["status"] == "violated":
                 axis_failed = True
                 w = r["witness"]
@@ -509,7 +556,8 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
             elif r["status"] == "unknown":
                 any_unknown = True
         elif t["kind"] == "whole":
-            lemmas.append(LemmaResult("W", "-", r["status"], r["seconds"], detail=r.get("detail", "")))
+            lemmas.append(LemmaResult("W", "-", r["status"], r["seconds"], detail=note(r),
+                                      second=r.get("second", "")))
             if r["status"] == "violated":
                 axis_failed = True
                 combine_rows.append({k: [float(Fraction(a[kk])) if kk != "parallel" else a[kk]
@@ -521,7 +569,8 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
                 any_unknown = True
         else:  # cross-check
             lemmas.append(LemmaResult(f"X[{t['goal']}]", "-", r["status"], r["seconds"],
-                                      kind="bit-precise", detail=r.get("detail", "")))
+                                      kind="bit-precise", detail=note(r),
+                                      second=r.get("second", "")))
             if r["status"] == "violated":
                 w = r["witness"]
                 witnesses.insert(0, AxisWitness(f"X[{t['goal']}]", "bit-precise",

@@ -334,3 +334,37 @@ def test_plugin_algorithm_is_proved_from_a_file(tmp_path):
              "--crosscheck", "0")
     assert r.exit_code == 0, r.output
     assert json.loads(r.output)["verdict"] == "proved"
+
+
+# --- a second solver ----------------------------------------------------------------------------
+def test_bitwuzla_agrees_on_the_bit_precise_cross_checks():
+    """With --solver bitwuzla every cross-check z3 answered is asked again; they agree."""
+    v = _prove("robust", Format(5, 3), crosscheck=2.0, use_cache=False,
+               second_solver="bitwuzla", second_timeout=20.0)
+    assert v.verdict == "proved"
+    asked = [lm for lm in v.lemmas if lm.second]
+    assert asked and all(lm.kind == "bit-precise" for lm in asked)
+    assert all(lm.second in (lm.status, "unknown") for lm in asked)
+
+
+def test_a_solver_disagreement_is_an_error_with_the_queries_saved(monkeypatch, tmp_path):
+    """If the second solver contradicts z3 the prover raises SolverError, saving both
+    queries, and reports no verdict."""
+    from proofs import second
+    from raabb.errors import SolverError
+
+    def contrary(name, assertions, timeout, *, kind):
+        return "violated", "(check-sat)\n"
+
+    monkeypatch.setattr(second, "opinion", contrary)
+    with pytest.raises(SolverError) as e:
+        _prove("robust", Format(5, 3), use_cache=False, second_solver="cvc5",
+               export_smt2=str(tmp_path / "q"))
+    assert e.value.saved and all(p.endswith(".smt2") for p in e.value.saved)
+    assert (tmp_path / "q").exists()
+
+
+def test_an_unknown_second_solver_is_a_bad_parameter():
+    """--solver must name a supported solver."""
+    with pytest.raises(InvalidParameter, match="--solver"):
+        _prove("robust", Format(5, 3), second_solver="yices")
