@@ -1,0 +1,225 @@
+"""A small Python client for ``raabb serve``, returning the domain objects local calls return.
+
+>>> with Client("127.0.0.1:50051") as c:                                 # doctest: +SKIP
+...     v = c.prove("robust", Format(8, 7))
+...     print(render_verdict(v))          # exactly what `raabb prove` prints
+
+:meth:`Client.prove` returns a :class:`proofs.prover.Verdict`, :meth:`Client.sweep` a
+:class:`raabb.sweep.SweepResult`, :meth:`Client.check` a :class:`raabb.sweep.CheckResult`,
+so a command can print a remote result with the code that prints a local one.
+
+Algorithms are given as locally: a built-in's name, an :class:`~raabb.arith.Algorithm`
+from :func:`raabb.algorithms.get`, or ``path/to/file.py:function`` -- the file is read here
+and sent as source (the server must run with ``--allow-plugins``), named as locally.
+
+Errors come back as raabb's own: INVALID_ARGUMENT as :class:`~cli.wire.FieldError` (an
+:class:`~raabb.errors.InvalidParameter` naming the request field), PERMISSION_DENIED as
+:class:`~raabb.errors.PluginError`, DEADLINE_EXCEEDED and CANCELLED as
+:class:`~raabb.errors.Cancelled`, everything else as :class:`RemoteError`; so
+:func:`cli.common.handle_errors` maps them to the same exit codes as local errors.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+import grpc
+import numpy as np
+from google.rpc import error_details_pb2
+from grpc_status import rpc_status
+
+from cli import wire
+from cli.rpc.raabb.v1 import raabb_pb2 as pb
+from cli.rpc.raabb.v1 import raabb_pb2_grpc as pb_grpc
+from proofs.prover import Verdict
+from raabb import algorithms as algorithms_mod
+from raabb.arith import Algorithm
+from raabb.errors import Cancelled, PluginError, RaabbError
+from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
+from raabb.sweep import CheckResult, SweepResult
+from raabb.vectors import Vectors
+
+#: vectors per Check message (about 1.6 MB)
+CHECK_BATCH = 16384
+#: a Prove call's deadline is the proof's timeout plus this, unless given (s)
+PROVE_DEADLINE_SLACK = 30.0
+
+
+class RemoteError(RaabbError, RuntimeError):
+    """The server failed the call (unreachable, overloaded, shutting down, or an internal
+    error); ``code`` is the gRPC status code."""
+
+    def __init__(self, code: grpc.StatusCode, message: str) -> None:
+        self.code = code
+        super().__init__(f"raabb server: {code.name}: {message}")
+
+
+def _error(e: grpc.RpcError) -> RaabbError:
+    """raabb's error for a failed call."""
+    code, details = e.code(), e.details() or ""
+    if code == grpc.StatusCode.INVALID_ARGUMENT:
+        field = ""
+        st = rpc_status.from_call(e)  # type: ignore[arg-type]  # a failed call is a grpc.Call
+        for d in (st.details if st is not None else []):
+            if d.Is(error_details_pb2.BadRequest.DESCRIPTOR):
+                br = error_details_pb2.BadRequest()
+                d.Unpack(br)
+                if br.field_violations:
+                    field = br.field_violations[0].field
+        return wire.FieldError(field, details)
+    if code == grpc.StatusCode.PERMISSION_DENIED:
+        return PluginError(details)
+    if code in (grpc.StatusCode.DEADLINE_EXCEEDED, grpc.StatusCode.CANCELLED):
+        return Cancelled(details)
+    return RemoteError(code, details)
+
+
+def algorithm_to_pb(alg: str | Algorithm) -> pb.Algorithm:
+    """A built-in by name; ``file.py:function`` (or an Algorithm loaded from one) as source."""
+    if isinstance(alg, Algorithm):
+        if algorithms_mod.BUILTINS.get(alg.name) is alg:
+            return pb.Algorithm(name=alg.name)
+        spec = alg.name
+    else:
+        spec = str(alg)
+        if ":" not in spec or not spec.rpartition(":")[0].endswith(".py"):
+            return pb.Algorithm(name=spec)    # unknown names: the server lists the built-ins
+    path_s, _, function = spec.rpartition(":")
+    path = pathlib.Path(path_s)
+    if not path_s.endswith(".py") or not path.is_file():
+        raise PluginError(f"cannot send algorithm {spec!r}: only built-ins and plug-ins "
+                          "loaded from path/to/file.py:function can be sent to a server")
+    try:
+        source = path.read_text()
+    except OSError as e:
+        raise PluginError(f"cannot read plug-in file {path_s!r}: {e}") from e
+    return pb.Algorithm(plugin=pb.PluginSource(source=source, function=function, label=path_s))
+
+
+class Client:
+    """A connection to ``raabb serve`` at ``address`` (``host:port``).
+
+    Args:
+        address: the server.
+        max_message_mb: the largest message received or sent, MiB (match the server's).
+    """
+
+    def __init__(self, address: str, *, max_message_mb: int = 64) -> None:
+        limit = max_message_mb * 1024 * 1024
+        self.address = address
+        self._channel = grpc.insecure_channel(address, options=[
+            ("grpc.max_receive_message_length", limit), ("grpc.max_send_message_length", limit)])
+        self._stub = pb_grpc.VerifierStub(self._channel)
+
+    def close(self) -> None:
+        self._channel.close()
+
+    def __enter__(self) -> "Client":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def _unary(self, method: Any, request: Any, deadline: float | None) -> Any:
+        """A unary call as a future, so Ctrl-C cancels it on the server too."""
+        fut = method.future(request, timeout=deadline)
+        try:
+            return fut.result()
+        except grpc.RpcError as e:
+            raise _error(e) from None
+        except KeyboardInterrupt:
+            fut.cancel()
+            raise
+
+    # --- the RPCs ------------------------------------------------------------------------------
+    def prove(self, alg: str | Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
+              inputs: Format = FLOAT64, *, timeout: float = 120.0, jobs: int = 2,
+              crosscheck: float = 2.0, search_budget: float = 20.0, use_cache: bool = True,
+              deadline: float | None = None) -> Verdict:
+        """:func:`proofs.prover.prove` on the server; the same arguments, the same Verdict.
+
+        ``deadline`` (s) bounds the call; default ``timeout`` + 30 s. Past it the server
+        stops the proof and this raises :class:`~raabb.errors.Cancelled`.
+        """
+        req = pb.ProveRequest(
+            format=wire.format_to_pb(fmt), algorithm=algorithm_to_pb(alg),
+            semantics=wire.semantics_to_pb(sem), inputs=wire.format_to_pb(inputs),
+            options=pb.ProveOptions(timeout_seconds=timeout, jobs=jobs,
+                                    crosscheck_seconds=crosscheck, search_seconds=search_budget,
+                                    no_cache=not use_cache))
+        resp = self._unary(self._stub.Prove, req,
+                           timeout + PROVE_DEADLINE_SLACK if deadline is None else deadline)
+        return wire.verdict_from_pb(resp)
+
+    def sweep(self, formats: Iterable[Format], algorithms: Iterable[str | Algorithm],
+              workload: str, n: int, seed: int, sem: Semantics = DEFAULT_SEMANTICS, *,
+              jobs: int = 1, chunk: int | None = None, skip: bool = True,
+              should_stop: Callable[[], bool] | None = None,
+              on_progress: Callable[[int, int], None] | None = None,
+              deadline: float | None = None) -> SweepResult:
+        """:func:`raabb.sweep.run_sweep` on the server; the same arguments and SweepResult.
+
+        ``on_progress(done, n)`` is called as progress events arrive; ``should_stop`` is
+        polled then too, and cancels the sweep on the server (raising Cancelled).
+        """
+        options = pb.SweepOptions(jobs=jobs, no_skip=not skip)
+        if chunk is not None:
+            options.chunk = chunk
+        req = pb.SweepRequest(formats=[wire.format_to_pb(f) for f in formats],
+                              algorithms=[algorithm_to_pb(a) for a in algorithms],
+                              workload=workload, n=n, seed=seed,
+                              semantics=wire.semantics_to_pb(sem), options=options)
+        stream = self._stub.Sweep(req, timeout=deadline)
+        rows: list[pb.SweepRow] = []
+        done: pb.SweepDone | None = None
+        try:
+            for ev in stream:
+                kind = ev.WhichOneof("event")
+                if kind == "progress":
+                    if on_progress is not None:
+                        on_progress(ev.progress.done, ev.progress.total)
+                    if should_stop is not None and should_stop():
+                        stream.cancel()
+                        raise Cancelled(f"sweep stopped after {ev.progress.done} of "
+                                        f"{ev.progress.total} vectors")
+                elif kind == "row":
+                    rows.append(ev.row)
+                elif kind == "done":
+                    done = ev.done
+        except grpc.RpcError as e:
+            raise _error(e) from None
+        finally:
+            if done is None:
+                stream.cancel()           # Ctrl-C or an error here stops the server's work
+        return wire.sweep_from_pb(rows, done)
+
+    def check(self, alg: str | Algorithm, fmt: Format, vectors: Vectors,
+              sem: Semantics = DEFAULT_SEMANTICS, *, batch: int = CHECK_BATCH,
+              deadline: float | None = None) -> CheckResult:
+        """:func:`raabb.sweep.check_vectors` on the server, the vectors streamed in batches."""
+        config = pb.CheckConfig(format=wire.format_to_pb(fmt), algorithm=algorithm_to_pb(alg),
+                                semantics=wire.semantics_to_pb(sem))
+
+        def requests() -> Iterator[pb.CheckRequest]:
+            yield pb.CheckRequest(config=config, vectors=wire.vectors_to_batch(vectors[0:batch]))
+            for s in range(batch, len(vectors), batch):
+                yield pb.CheckRequest(vectors=wire.vectors_to_batch(vectors[s:s + batch]))
+
+        resp = self._unary(self._stub.Check, requests(), deadline)
+        return CheckResult(wire.row_from_pb(resp.row), np.array(resp.exact, dtype=bool),
+                           np.array(resp.hit, dtype=bool))
+
+    def list_algorithms(self, *, deadline: float | None = 30.0) -> dict[str, str]:
+        """The server's built-ins: name -> summary, in the order `raabb algorithms` prints."""
+        resp = self._unary(self._stub.ListAlgorithms, pb.ListAlgorithmsRequest(), deadline)
+        return {a.name: a.summary for a in resp.algorithms}
+
+    def plugins_allowed(self, *, deadline: float | None = 30.0) -> bool:
+        """Whether the server accepts plug-in source (started with --allow-plugins)."""
+        resp = self._unary(self._stub.ListAlgorithms, pb.ListAlgorithmsRequest(), deadline)
+        return bool(resp.plugins_allowed)
+
+
+__all__ = ["CHECK_BATCH", "Client", "RemoteError", "algorithm_to_pb"]

@@ -1,0 +1,535 @@
+"""The gRPC service (``raabb serve``): a thin servicer over the domain calls the CLI uses.
+
+Each RPC parses its request (:mod:`cli.wire`, which names bad fields), calls the same
+function the command calls -- :func:`proofs.prover.prove`, :func:`raabb.sweep.run_sweep`,
+:func:`raabb.sweep.check_vectors` -- and converts the result back. Long work gets a
+``should_stop`` that turns true when the client cancels, its deadline passes, or the server
+stops after its grace period (``context.add_callback``, ``is_active``, ``time_remaining``).
+
+Every Verifier method goes through one wrapper (:meth:`VerifierServicer._serving`) that
+admits the call (at most ``max_concurrent`` in flight, else RESOURCE_EXHAUSTED) and maps
+what the call raised to a status, in one place (:func:`status_of`):
+
+==============================================  ==============================================
+raised                                          status
+==============================================  ==============================================
+:class:`~cli.wire.FieldError`,                  INVALID_ARGUMENT, with a google.rpc.BadRequest
+:class:`~raabb.errors.InvalidParameter`,        field violation naming the request field
+:class:`~raabb.errors.InvalidVectors`,          (``format.frac_bits``, ``vectors[3].box_min.y``)
+:class:`~raabb.errors.PluginError`,
+:class:`~raabb.errors.AlgorithmStyleError`
+plug-in source, server without --allow-plugins  PERMISSION_DENIED (it is code execution)
+:class:`~raabb.errors.Cancelled`                DEADLINE_EXCEEDED past the client's deadline,
+                                                else CANCELLED
+:class:`~raabb.errors.BackendUnavailable`       FAILED_PRECONDITION
+anything else                                   INTERNAL, logged with its traceback
+==============================================  ==============================================
+
+A verdict of ``unknown`` is an ordinary result (status OK).
+
+Health (grpc.health.v1) reports SERVING for ``""`` and ``raabb.v1.Verifier``; server
+reflection lists the Verifier, health and reflection services. :meth:`Server.shutdown`
+(what SIGTERM runs) sets every health status to NOT_SERVING first, then stops accepting
+calls and lets the calls in flight finish within the grace period; calls still running then
+are cancelled, which stops their work.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import dataclasses
+import itertools
+import logging
+import math
+import os
+import queue
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import grpc
+from google.rpc import code_pb2, error_details_pb2, status_pb2
+from grpc_health.v1 import health, health_pb2, health_pb2_grpc
+from grpc_reflection.v1alpha import reflection
+from grpc_status import rpc_status
+
+from cli import proof_runner, wire
+from cli.rpc.raabb.v1 import raabb_pb2 as pb
+from cli.rpc.raabb.v1 import raabb_pb2_grpc as pb_grpc
+from cli.wire import FieldError
+from proofs import prover
+from raabb import __version__, algorithms
+from raabb import sweep as sweep_mod
+from raabb import vectors as vectors_mod
+from raabb.arith import Algorithm
+from raabb.errors import (AlgorithmStyleError, BackendUnavailable, Cancelled, InvalidParameter,
+                          InvalidVectors, PluginError)
+from raabb.vectors import Vectors
+
+log = logging.getLogger("raabb.service")
+
+SERVICE_NAME = pb.DESCRIPTOR.services_by_name["Verifier"].full_name   # raabb.v1.Verifier
+DEFAULT_MAX_CONCURRENT = 16
+DEFAULT_MAX_MESSAGE_MB = 16
+#: vectors one Check call may send (about 120 bytes each on the server)
+MAX_CHECK_VECTORS = 1_000_000
+#: the defaults of `raabb prove` and `raabb sweep` for unset options
+PROVE_TIMEOUT, PROVE_JOBS, PROVE_CROSSCHECK, PROVE_SEARCH = 120.0, 2, 2.0, 20.0
+SWEEP_JOBS = 1
+#: a proof's time budget is clipped to the client's deadline plus this (s), so the parts of
+#: a proof that poll no should_stop (in-process solver calls) end soon after the deadline
+DEADLINE_SLACK = 1.0
+#: how results name a plug-in sent without a label
+PLUGIN_LABEL = "<plug-in>"
+
+
+# --- one call's view of its context ---------------------------------------------------------
+class Call:
+    """The domain's view of one RPC: ``should_stop`` and the time left."""
+
+    def __init__(self, context: grpc.ServicerContext) -> None:
+        self.context = context
+        self._ended = threading.Event()
+        if not context.add_callback(self._ended.set):
+            self._ended.set()        # the RPC has already terminated
+
+    def remaining(self) -> float | None:
+        """Seconds to the client's deadline (None: no deadline)."""
+        return self.context.time_remaining()
+
+    def deadline_passed(self) -> bool:
+        r = self.remaining()
+        return r is not None and r <= 0
+
+    def should_stop(self) -> bool:
+        """True once the client cancelled, the deadline passed or the server stopped the call."""
+        return self._ended.is_set() or not self.context.is_active() or self.deadline_passed()
+
+
+class RpcStatus(Exception):
+    """A status the servicer decides itself (policy, not a domain error)."""
+
+    def __init__(self, code: grpc.StatusCode, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+# --- the one error mapping ------------------------------------------------------------------
+def _field_of(e: Exception) -> str:
+    if isinstance(e, InvalidParameter):
+        return str(e.parameter).lstrip("-").replace("-", "_")
+    if isinstance(e, InvalidVectors):
+        row = f"[{e.row}]" if e.row is not None else ""
+        return f"vectors{row}" + (f".{e.field}" if e.field else "")
+    return "algorithm"      # PluginError, AlgorithmStyleError: only plug-ins raise them
+
+
+def status_of(e: Exception, call: Call | None, method: str) -> tuple[grpc.StatusCode, str, str]:
+    """(code, message, field) for what a call raised; field is "" unless the input was bad.
+
+    The one place errors become statuses; unexpected errors are logged here.
+    """
+    if isinstance(e, RpcStatus):
+        return e.code, str(e), ""
+    if isinstance(e, (InvalidParameter, InvalidVectors, PluginError, AlgorithmStyleError)):
+        field = _field_of(e)
+        msg = str(e) if isinstance(e, FieldError) else f"{field}: {e}"
+        return grpc.StatusCode.INVALID_ARGUMENT, msg, field
+    if isinstance(e, Cancelled):
+        if call is not None and call.deadline_passed():
+            return grpc.StatusCode.DEADLINE_EXCEEDED, f"deadline exceeded: {e}", ""
+        return grpc.StatusCode.CANCELLED, f"cancelled: {e}", ""
+    if isinstance(e, BackendUnavailable):
+        return grpc.StatusCode.FAILED_PRECONDITION, str(e), ""
+    if isinstance(e, grpc.RpcError) and call is not None and not call.context.is_active():
+        # the request stream broke because the client went away: nothing to report to
+        return grpc.StatusCode.CANCELLED, "the client cancelled the call", ""
+    log.error("internal error in %s", method, exc_info=e)
+    return grpc.StatusCode.INTERNAL, f"internal error in {method}: {type(e).__name__}: {e}", ""
+
+
+def abort(context: grpc.ServicerContext, code: grpc.StatusCode, message: str,
+          field: str = "") -> None:
+    """End the call with ``code``; INVALID_ARGUMENT carries a BadRequest naming ``field``."""
+    if field:
+        detail = error_details_pb2.BadRequest(field_violations=[
+            error_details_pb2.BadRequest.FieldViolation(field=field, description=message)])
+        st = status_pb2.Status(code=getattr(code_pb2, code.name), message=message)
+        st.details.add().Pack(detail)
+        # what abort_with_status does, spelled out so grpc_testing's context takes it too
+        context.set_trailing_metadata(rpc_status.to_status(st).trailing_metadata)
+    context.abort(code, message)
+
+
+# --- the servicer ---------------------------------------------------------------------------
+class VerifierServicer(pb_grpc.VerifierServicer):
+    """raabb.v1.Verifier over the domain functions.
+
+    Args:
+        allow_plugins: accept :class:`PluginSource` (the server executes it).
+        max_concurrent: Verifier calls in flight at once; more get RESOURCE_EXHAUSTED.
+        max_jobs: the largest ``options.jobs`` (worker processes) a call may ask for.
+        max_check_vectors: vectors one Check call may send.
+    """
+
+    def __init__(self, *, allow_plugins: bool = False,
+                 max_concurrent: int = DEFAULT_MAX_CONCURRENT, max_jobs: int | None = None,
+                 max_check_vectors: int = MAX_CHECK_VECTORS) -> None:
+        self.allow_plugins = allow_plugins
+        self.max_concurrent = max_concurrent
+        self.max_jobs = max_jobs or max(2, os.cpu_count() or 1)
+        self.max_check_vectors = max_check_vectors
+        self._slots = threading.BoundedSemaphore(max_concurrent)
+        self._sweeps = concurrent.futures.ThreadPoolExecutor(max_concurrent,
+                                                             thread_name_prefix="raabb-sweep")
+
+    def close(self) -> None:
+        """Stop the sweep threads (after the server has stopped)."""
+        self._sweeps.shutdown(wait=True, cancel_futures=True)
+
+    @contextlib.contextmanager
+    def _serving(self, context: grpc.ServicerContext, method: str) -> Iterator[Call]:
+        """Admit one call, and map whatever it raises to a status (the one place)."""
+        if not self._slots.acquire(blocking=False):
+            abort(context, grpc.StatusCode.RESOURCE_EXHAUSTED,
+                  f"the server is running its maximum of {self.max_concurrent} calls "
+                  "(raabb serve --max-concurrent); retry later")
+        call = None
+        t0 = time.monotonic()
+        code = grpc.StatusCode.OK
+        try:
+            call = Call(context)
+            yield call
+        except Exception as e:  # the one place unexpected errors become INTERNAL (logged)
+            code, message, field = status_of(e, call, method)
+            abort(context, code, message, field)
+        finally:
+            self._slots.release()
+            log.debug("%s: %s in %.3f s", method, code.name, time.monotonic() - t0)
+
+    # --- parsing shared by the RPCs ---------------------------------------------------------
+    def _algorithm(self, msg: pb.Algorithm, field: str) -> Algorithm:
+        kind = msg.WhichOneof("kind")
+        if kind is None:
+            raise FieldError(field, f"{field} must set name (a built-in) or plugin (source)")
+        if kind == "name":
+            if msg.name not in algorithms.BUILTINS:
+                hint = (" (a plug-in file is sent as plugin source, not by path)"
+                        if ":" in msg.name else "")
+                raise FieldError(f"{field}.name", f"{field}.name must be one of "
+                                 f"{', '.join(algorithms.BUILTINS)}; got {msg.name!r}{hint}")
+            return algorithms.BUILTINS[msg.name]
+        if not self.allow_plugins:
+            raise RpcStatus(grpc.StatusCode.PERMISSION_DENIED,
+                            f"{field}.plugin: plug-in source is code the server would execute; "
+                            "this server was started without --allow-plugins")
+        p = msg.plugin
+        try:
+            return algorithms.load_source(p.source, p.function, label=p.label or PLUGIN_LABEL)
+        except PluginError as e:
+            raise FieldError(f"{field}.plugin", f"{field}.plugin: {e}") from e
+
+    def _jobs(self, options: Any, default: int, field: str) -> int:
+        if not options.HasField("jobs"):
+            return min(default, self.max_jobs)
+        if not 1 <= options.jobs <= self.max_jobs:
+            raise FieldError(field, f"{field} must be an integer in 1..{self.max_jobs} (this "
+                             f"server's limit); got {options.jobs}")
+        return int(options.jobs)
+
+    # --- RPCs ------------------------------------------------------------------------------------
+    def Prove(self, request: pb.ProveRequest, context: grpc.ServicerContext) -> pb.ProveResponse:
+        with self._serving(context, "Prove") as call:
+            return self._prove(request, call)
+        raise AssertionError("unreachable")  # pragma: no cover -- _serving aborts or returns
+
+    def _prove(self, request: pb.ProveRequest, call: Call) -> pb.ProveResponse:
+        if not request.HasField("format"):
+            raise FieldError("format", "format is required")
+        fmt = wire.format_from_pb(request.format, "format")
+        alg = self._algorithm(request.algorithm, "algorithm")
+        sem = wire.semantics_from_pb(request)
+        inputs = wire.inputs_from_pb(request)
+        o = request.options
+        timeout = o.timeout_seconds if o.HasField("timeout_seconds") else PROVE_TIMEOUT
+        if not (math.isfinite(timeout) and 0 < timeout <= 86400):
+            raise FieldError("options.timeout_seconds", "options.timeout_seconds must be seconds "
+                             f"in (0, 86400]; got {timeout!r}")
+        search = o.search_seconds if o.HasField("search_seconds") else PROVE_SEARCH
+        if not (math.isfinite(search) and 0 <= search <= 86400):
+            raise FieldError("options.search_seconds", "options.search_seconds must be seconds "
+                             f"in 0..86400; got {search!r}")
+        crosscheck = o.crosscheck_seconds if o.HasField("crosscheck_seconds") else PROVE_CROSSCHECK
+        if not (math.isfinite(crosscheck) and 0 <= crosscheck <= 3600):
+            raise FieldError("options.crosscheck_seconds", "options.crosscheck_seconds must be "
+                             f"seconds in 0..3600; got {crosscheck!r}")
+        jobs = self._jobs(o, PROVE_JOBS, "options.jobs")
+        if not o.no_cache:
+            v = proof_runner.cached_verdict(alg, fmt, sem, inputs, crosscheck=crosscheck)
+            if v is not None:
+                return wire.verdict_to_pb(v, prover.solver_version())
+        remaining = call.remaining()
+        if remaining is not None:
+            if remaining <= 0:
+                raise Cancelled("the deadline passed before the proof started")
+            timeout = min(timeout, remaining + DEADLINE_SLACK)
+        a = request.algorithm
+        source = ((a.plugin.source, a.plugin.function, a.plugin.label or PLUGIN_LABEL)
+                  if a.WhichOneof("kind") == "plugin" else None)
+        with wire.fields(names={"--timeout": "options.timeout_seconds",
+                                "--crosscheck": "options.crosscheck_seconds",
+                                "--jobs": "options.jobs"}):
+            v = proof_runner.prove_in_process(
+                alg, source, fmt, sem, inputs, should_stop=call.should_stop, timeout=timeout,
+                jobs=jobs, crosscheck=crosscheck, search_budget=search, use_cache=not o.no_cache)
+        if call.deadline_passed():
+            raise Cancelled("the proof ended after the deadline")
+        return wire.verdict_to_pb(v, prover.solver_version())
+
+    def Sweep(self, request: pb.SweepRequest,
+              context: grpc.ServicerContext) -> Iterator[pb.SweepEvent]:
+        with self._serving(context, "Sweep") as call:
+            yield from self._sweep(request, call)
+
+    def _sweep(self, request: pb.SweepRequest, call: Call) -> Iterator[pb.SweepEvent]:
+        fmts = [wire.format_from_pb(f, f"formats[{i}]") for i, f in enumerate(request.formats)]
+        if not fmts:
+            raise FieldError("formats", "formats must have at least one format")
+        algs = [self._algorithm(a, f"algorithms[{i}]") for i, a in enumerate(request.algorithms)]
+        if not algs:
+            raise FieldError("algorithms", "algorithms must have at least one algorithm")
+        sem = wire.semantics_from_pb(request)
+        with wire.fields(names={"--workload": "workload"}):
+            vectors_mod.get_workload(request.workload)
+        o = request.options
+        jobs = self._jobs(o, SWEEP_JOBS, "options.jobs")
+        if any(a.WhichOneof("kind") == "plugin" for a in request.algorithms):
+            # run_sweep sends plug-ins to its workers by file name, and a name made from a
+            # client's label may name a different file here: keep source in this process
+            jobs = 1
+        chunk = o.chunk if o.HasField("chunk") else None
+        names = {"--n": "n", "--seed": "seed", "--jobs": "options.jobs", "chunk": "options.chunk",
+                 "--algorithm": "algorithms", "formats": "formats", "--workload": "workload"}
+        progress: queue.SimpleQueue[tuple[int, int]] = queue.SimpleQueue()
+        closed = threading.Event()
+
+        def work() -> sweep_mod.SweepResult:
+            with wire.fields(names=names):
+                return sweep_mod.run_sweep(
+                    fmts, algs, request.workload, request.n, request.seed, sem, jobs=jobs,
+                    chunk=chunk, skip=not o.no_skip,
+                    should_stop=lambda: closed.is_set() or call.should_stop(),
+                    on_progress=lambda done, total: progress.put((done, total)))
+
+        fut = self._sweeps.submit(work)
+        try:
+            while True:
+                try:
+                    done, total = progress.get(timeout=0.1)
+                except queue.Empty:
+                    if fut.done():
+                        break
+                    continue
+                yield pb.SweepEvent(progress=pb.SweepProgress(done=done, total=total))
+            res = fut.result()
+        finally:
+            closed.set()                   # a closed stream stops the sweep at its next chunk
+            concurrent.futures.wait([fut])
+        for row, fm in zip(res.rows, res.false_misses, strict=True):
+            yield pb.SweepEvent(row=wire.sweep_row_to_pb(row, fm))
+        yield pb.SweepEvent(done=wire.sweep_done_to_pb(res, __version__))
+
+    def Check(self, request_iterator: Iterator[pb.CheckRequest],
+              context: grpc.ServicerContext) -> pb.CheckResponse:
+        with self._serving(context, "Check") as call:
+            return self._check(request_iterator, call)
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def _check(self, requests: Iterator[pb.CheckRequest], call: Call) -> pb.CheckResponse:
+        it = iter(requests)
+        first = next(it, None)
+        if first is None or not first.HasField("config"):
+            raise FieldError("config", "config is required in the first message")
+        c = first.config
+        if not c.HasField("format"):
+            raise FieldError("config.format", "config.format is required")
+        fmt = wire.format_from_pb(c.format, "config.format")
+        alg = self._algorithm(c.algorithm, "config.algorithm")
+        sem = wire.semantics_from_pb(c)
+        parts: list[Vectors] = []
+        n = 0
+        for i, req in enumerate(itertools.chain([first], it)):
+            if i and req.HasField("config"):
+                raise FieldError("config", f"config is allowed in the first message only "
+                                 f"(message {i} has one)")
+            if req.HasField("vectors"):
+                v = wire.vectors_from_batch(req.vectors)
+                n += len(v)
+                if n > self.max_check_vectors:
+                    raise FieldError("vectors", f"vectors: at most {self.max_check_vectors} per "
+                                     f"Check call (this server's limit); got more than that")
+                parts.append(v)
+            if call.should_stop():
+                raise Cancelled(f"check stopped after {n} vectors were received")
+        vec = wire.validate(Vectors.concat(parts))
+        res = sweep_mod.check_vectors(alg, fmt, vec, sem)
+        out = pb.CheckResponse(row=wire.row_to_pb(res.row),
+                               false_miss_rows=res.false_miss_rows.tolist())
+        if not c.counts_only:
+            out.exact.extend(res.exact.tolist())
+            out.hit.extend(res.hit.tolist())
+        return out
+
+    def ListAlgorithms(self, request: pb.ListAlgorithmsRequest,
+                       context: grpc.ServicerContext) -> pb.ListAlgorithmsResponse:
+        with self._serving(context, "ListAlgorithms"):
+            return pb.ListAlgorithmsResponse(
+                algorithms=[pb.AlgorithmInfo(name=name, summary=alg.summary)
+                            for name, alg in algorithms.BUILTINS.items()],
+                plugins_allowed=self.allow_plugins)
+        raise AssertionError("unreachable")  # pragma: no cover
+
+
+# --- the server ---------------------------------------------------------------------------
+@dataclasses.dataclass
+class Server:
+    """A started-or-not gRPC server with its health and servicer (from :func:`create_server`)."""
+
+    grpc_server: grpc.Server
+    health: health.HealthServicer
+    servicer: VerifierServicer
+    address: str
+
+    def start(self, *, warm_up: bool = True) -> None:
+        """Start serving; ``warm_up`` also starts the proof processes' forkserver now (in
+        the background), so the first uncached proof does not wait for its imports."""
+        self.grpc_server.start()
+        if warm_up:
+            threading.Thread(target=proof_runner.warm_up, name="raabb-warm-up",
+                             daemon=True).start()
+
+    def shutdown(self, grace: float = 30.0, *, drain_delay: float = 0.0,
+                 force: threading.Event | None = None) -> None:
+        """Health NOT_SERVING; after ``drain_delay`` s, refuse new calls and let the calls in
+        flight finish within ``grace`` s (then they are cancelled, which stops their work).
+
+        ``force`` set while waiting ends the grace period at once.
+        """
+        log.info("shutting down: health NOT_SERVING, draining calls in flight (grace %.0f s)",
+                 grace)
+        self.health.enter_graceful_shutdown()
+        if drain_delay > 0:
+            time.sleep(drain_delay)
+        stopped = self.grpc_server.stop(grace)
+        while not stopped.wait(0.1):
+            if force is not None and force.is_set():
+                self.grpc_server.stop(0)
+        self.servicer.close()
+        log.info("stopped")
+
+    def stop(self, grace: float | None = None) -> None:
+        """Stop now (tests); see :meth:`shutdown` for the graceful order."""
+        self.grpc_server.stop(grace).wait()
+        self.servicer.close()
+
+
+def _check_int(value: Any, parameter: str, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise InvalidParameter(parameter, f"an integer in {lo}..{hi}", value)
+    return value
+
+
+def create_server(address: str = "127.0.0.1:0", *, max_workers: int | None = None,
+                  max_concurrent: int = DEFAULT_MAX_CONCURRENT,
+                  max_message_mb: int = DEFAULT_MAX_MESSAGE_MB, allow_plugins: bool = False,
+                  max_jobs: int | None = None) -> tuple[Server, int]:
+    """A Verifier server with health and reflection, bound (not started) to ``address``.
+
+    Args:
+        address: ``host:port``; port 0 picks a free port (tests).
+        max_workers: RPC threads; default ``max_concurrent + 8`` (health checks, reflection
+            and refusals need threads while ``max_concurrent`` calls run).
+        max_concurrent: Verifier calls in flight at once; more get RESOURCE_EXHAUSTED.
+        max_message_mb: the largest message sent or received, MiB.
+        allow_plugins: accept plug-in source (code execution on the server).
+        max_jobs: the largest worker-process count a call may ask for (default: CPUs, >= 2).
+
+    Returns:
+        (server, port): the port actually bound.
+
+    Raises:
+        InvalidParameter: a limit out of range, or an address that cannot be bound.
+    """
+    _check_int(max_concurrent, "--max-concurrent", 1, 4096)
+    _check_int(max_message_mb, "--max-message-mb", 1, 2047)
+    if max_workers is None:
+        max_workers = max_concurrent + 8
+    _check_int(max_workers, "max_workers", max_concurrent + 2, 8192)
+    proof_runner.context()      # fix the forkserver's preload before anything starts it
+    servicer = VerifierServicer(allow_plugins=allow_plugins, max_concurrent=max_concurrent,
+                                max_jobs=max_jobs)
+    limit = max_message_mb * 1024 * 1024
+    server = grpc.server(
+        concurrent.futures.ThreadPoolExecutor(max_workers, thread_name_prefix="raabb-rpc"),
+        options=[("grpc.max_receive_message_length", limit),
+                 ("grpc.max_send_message_length", limit),
+                 ("grpc.so_reuseport", 0)],     # a port in use is an error, not shared
+        # beyond the thread pool, refuse (RESOURCE_EXHAUSTED) rather than queue
+        maximum_concurrent_rpcs=max_workers)
+    pb_grpc.add_VerifierServicer_to_server(servicer, server)
+    health_servicer = health.HealthServicer(
+        experimental_non_blocking=True,
+        experimental_thread_pool=concurrent.futures.ThreadPoolExecutor(1))
+    health_pb2_grpc.add_HealthServicer_to_server(health_servicer, server)
+    for name in ("", SERVICE_NAME):
+        health_servicer.set(name, health_pb2.HealthCheckResponse.SERVING)
+    reflection.enable_server_reflection(
+        (SERVICE_NAME, health_pb2.DESCRIPTOR.services_by_name["Health"].full_name,
+         reflection.SERVICE_NAME), server)
+    try:
+        port = server.add_insecure_port(address)
+    except RuntimeError as e:
+        raise InvalidParameter("--host/--port", "an address this machine can listen on and "
+                               "that is not in use", address) from e
+    return Server(server, health_servicer, servicer, address), port
+
+
+def format_address(host: str, port: int) -> str:
+    """``host:port``, with an IPv6 host in brackets."""
+    return f"[{host}]:{port}" if ":" in host and not host.startswith("[") else f"{host}:{port}"
+
+
+def serve(host: str = "127.0.0.1", port: int = 50051, *, grace: float = 30.0,
+          drain_delay: float = 1.0, on_ready: Callable[[int], None] | None = None,
+          **limits: Any) -> None:
+    """Run a server until SIGTERM or SIGINT, then shut it down gracefully.
+
+    A second signal during the grace period stops at once.
+    """
+    server, bound = create_server(format_address(host, port), **limits)
+    server.start()
+    log.info("raabb %s serving raabb.v1.Verifier on %s", __version__, format_address(host, bound))
+    if on_ready is not None:
+        on_ready(bound)
+    stop, force = threading.Event(), threading.Event()
+
+    def on_signal(signum: int, frame: Any) -> None:
+        (force if stop.is_set() else stop).set()
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        while not stop.wait(0.5):
+            pass
+        log.info("received a stop signal")
+        server.shutdown(grace, drain_delay=drain_delay, force=force)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+__all__ = ["Call", "DEFAULT_MAX_CONCURRENT", "DEFAULT_MAX_MESSAGE_MB", "MAX_CHECK_VECTORS",
+           "RpcStatus", "SERVICE_NAME", "Server", "VerifierServicer", "abort", "create_server",
+           "format_address", "serve", "status_of"]
