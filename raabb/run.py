@@ -15,9 +15,12 @@ def decide(alg: Algorithm, fmt: Format, vectors: Vectors, sem: Semantics = DEFAU
     from raabb.backends.numpy import NumpyArith
 
     ar = NumpyArith(fmt, sem, inputs)
-    ray, box = ray_box(ar, tuple(vectors.origin.T), tuple(vectors.inv_dir.T),
-                       tuple(vectors.box_min.T), tuple(vectors.box_max.T),
-                       tuple(vectors.parallel.T))
+
+    def cols(a: np.ndarray) -> tuple:
+        return tuple(np.ascontiguousarray(a.T))  # contiguous per-axis columns
+
+    ray, box = ray_box(ar, cols(vectors.origin), cols(vectors.inv_dir), cols(vectors.box_min),
+                       cols(vectors.box_max), cols(vectors.parallel))
     out = alg.intersects(ar, ray, box)
     return np.broadcast_to(ar.to_numpy(out), (len(vectors),)).copy()
 
