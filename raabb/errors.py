@@ -36,6 +36,10 @@ class InvalidFormat(InvalidParameter):
     """A floating-point format parameter is out of range."""
 
 
+class InvalidScene(InvalidParameter):
+    """A scene file is malformed; names the file and the place in it (``objects[0].size``)."""
+
+
 class InvalidVectors(RaabbError, ValueError):
     """A vector file or array is malformed; names the row and the field when known."""
 

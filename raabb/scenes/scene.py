@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from raabb.errors import InvalidParameter
+from raabb.errors import InvalidParameter, InvalidScene  # noqa: F401  (InvalidScene re-exported)
 from raabb.scenes import cornell
 
 MATERIAL_TYPES = ("diffuse", "mirror", "glass")
@@ -28,12 +28,6 @@ MAX_SIDE = 8192
 MAX_COUNT = 100_000
 
 
-class InvalidScene(InvalidParameter):
-    """A scene file is malformed; names the file and the place in it.
-
-    (A subclass of :class:`~raabb.errors.InvalidParameter`, so every front maps it as bad
-    input: exit code 2 in the CLI.)
-    """
 
 
 @dataclasses.dataclass(frozen=True)
