@@ -26,7 +26,8 @@ from proofs import prover
 from proofs.prover import Verdict
 from raabb import algorithms
 from raabb.arith import Algorithm
-from raabb.errors import Cancelled, InvalidParameter, RaabbError, SolverError
+from raabb.errors import (AlgorithmStyleError, BackendUnavailable, Cancelled, InvalidParameter,
+                          PluginError, RaabbError, ReplayMismatch, SolverError)
 from raabb.formats import Format, Semantics
 
 #: modules the forkserver imports once, so each proof process starts warm
@@ -76,14 +77,15 @@ def _resolve(spec: tuple) -> Algorithm:
 
 
 def cached_verdict(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, *,
-                   crosscheck: float) -> Verdict | None:
+                   crosscheck: float, second_solver: str | None = None) -> Verdict | None:
     """The cached verdict :func:`prover.prove` would return, or None (not cached, unreadable).
 
     Mirrors prove()'s cache read (key options, file name); a mismatch only costs time: the
     proof process then runs prove(), which finds or makes the entry itself.
     """
     t0 = time.monotonic()
-    key = prover.cache_key(alg, fmt, sem, inputs, {"crosscheck": crosscheck > 0})
+    key = prover.cache_key(alg, fmt, sem, inputs, {"crosscheck": crosscheck > 0,
+                                                   "second_solver": second_solver})
     path = prover.cache_dir() / f"{key}.json"
     try:
         v = Verdict.from_dict(json.loads(path.read_text()), alg.name, fmt, sem, inputs)
@@ -183,9 +185,15 @@ def prove_in_process(alg: Algorithm, source: tuple[str, str, str] | None, fmt: F
         raise Cancelled(outcome[1])
     if kind == "invalid":
         raise _Invalid(*outcome[1:])
-    if outcome[1] == "SolverError":
-        raise SolverError(outcome[2])
+    cls = _ERRORS.get(outcome[1])
+    if cls is not None:
+        raise cls(outcome[2])
     raise SolverError(f"{outcome[1]}: {outcome[2]}")
+
+
+#: the proof process's errors raised again by name (their messages say everything)
+_ERRORS: dict[str, type[RaabbError]] = {c.__name__: c for c in (
+    SolverError, ReplayMismatch, BackendUnavailable, PluginError, AlgorithmStyleError)}
 
 
 __all__ = ["cached_verdict", "context", "prove_in_process", "spec_of", "warm_up"]

@@ -61,6 +61,7 @@ from cli.rpc.raabb.v1 import raabb_pb2 as pb
 from cli.rpc.raabb.v1 import raabb_pb2_grpc as pb_grpc
 from cli.wire import FieldError
 from proofs import prover
+from proofs.second import SOLVERS
 from raabb import __version__, algorithms
 from raabb import sweep as sweep_mod
 from raabb import vectors as vectors_mod
@@ -78,6 +79,7 @@ DEFAULT_MAX_MESSAGE_MB = 16
 MAX_CHECK_VECTORS = 1_000_000
 #: the defaults of `raabb prove` and `raabb sweep` for unset options
 PROVE_TIMEOUT, PROVE_JOBS, PROVE_CROSSCHECK, PROVE_SEARCH = 120.0, 2, 2.0, 20.0
+PROVE_SECOND_TIMEOUT = 30.0
 SWEEP_JOBS = 1
 #: a proof's time budget is clipped to the client's deadline plus this (s), so the parts of
 #: a proof that poll no should_stop (in-process solver calls) end soon after the deadline
@@ -162,6 +164,15 @@ def abort(context: grpc.ServicerContext, code: grpc.StatusCode, message: str,
         # what abort_with_status does, spelled out so grpc_testing's context takes it too
         context.set_trailing_metadata(rpc_status.to_status(st).trailing_metadata)
     context.abort(code, message)
+
+
+@contextlib.contextmanager
+def _algorithm_errors(field: str) -> Iterator[None]:
+    """A plug-in that misuses backend values (an ``if`` on one) is bad input in ``field``."""
+    try:
+        yield
+    except AlgorithmStyleError as e:
+        raise FieldError(field, f"{field}: {e}") from e
 
 
 # --- the servicer ---------------------------------------------------------------------------
@@ -267,8 +278,18 @@ class VerifierServicer(pb_grpc.VerifierServicer):
             raise FieldError("options.crosscheck_seconds", "options.crosscheck_seconds must be "
                              f"seconds in 0..3600; got {crosscheck!r}")
         jobs = self._jobs(o, PROVE_JOBS, "options.jobs")
+        second = o.second_solver or None
+        if second is not None and second not in SOLVERS:
+            raise FieldError("options.second_solver", "options.second_solver must be one of "
+                             f"{', '.join(SOLVERS)} (or empty); got {second!r}")
+        second_timeout = (o.second_timeout_seconds if o.HasField("second_timeout_seconds")
+                          else PROVE_SECOND_TIMEOUT)
+        if not (math.isfinite(second_timeout) and 0 < second_timeout <= 3600):
+            raise FieldError("options.second_timeout_seconds", "options.second_timeout_seconds "
+                             f"must be seconds in (0, 3600]; got {second_timeout!r}")
         if not o.no_cache:
-            v = proof_runner.cached_verdict(alg, fmt, sem, inputs, crosscheck=crosscheck)
+            v = proof_runner.cached_verdict(alg, fmt, sem, inputs, crosscheck=crosscheck,
+                                            second_solver=second)
             if v is not None:
                 return wire.verdict_to_pb(v, prover.solver_version())
         remaining = call.remaining()
@@ -281,10 +302,12 @@ class VerifierServicer(pb_grpc.VerifierServicer):
                   if a.WhichOneof("kind") == "plugin" else None)
         with wire.fields(names={"--timeout": "options.timeout_seconds",
                                 "--crosscheck": "options.crosscheck_seconds",
-                                "--jobs": "options.jobs"}):
+                                "--jobs": "options.jobs", "--solver": "options.second_solver"}), \
+                _algorithm_errors("algorithm"):
             v = proof_runner.prove_in_process(
                 alg, source, fmt, sem, inputs, should_stop=call.should_stop, timeout=timeout,
-                jobs=jobs, crosscheck=crosscheck, search_budget=search, use_cache=not o.no_cache)
+                jobs=jobs, crosscheck=crosscheck, search_budget=search, use_cache=not o.no_cache,
+                second_solver=second, second_timeout=second_timeout)
         if call.deadline_passed():
             raise Cancelled("the proof ended after the deadline")
         return wire.verdict_to_pb(v, prover.solver_version())
@@ -317,7 +340,7 @@ class VerifierServicer(pb_grpc.VerifierServicer):
         closed = threading.Event()
 
         def work() -> sweep_mod.SweepResult:
-            with wire.fields(names=names):
+            with wire.fields(names=names), _algorithm_errors("algorithms"):
                 return sweep_mod.run_sweep(
                     fmts, algs, request.workload, request.n, request.seed, sem, jobs=jobs,
                     chunk=chunk, skip=not o.no_skip,
@@ -375,7 +398,8 @@ class VerifierServicer(pb_grpc.VerifierServicer):
             if call.should_stop():
                 raise Cancelled(f"check stopped after {n} vectors were received")
         vec = wire.validate(Vectors.concat(parts))
-        res = sweep_mod.check_vectors(alg, fmt, vec, sem)
+        with _algorithm_errors("config.algorithm"):
+            res = sweep_mod.check_vectors(alg, fmt, vec, sem)
         out = pb.CheckResponse(row=wire.row_to_pb(res.row),
                                false_miss_rows=res.false_miss_rows.tolist())
         if not c.counts_only:

@@ -188,7 +188,8 @@ def verdict_to_pb(v: Verdict, solver: str) -> pb.ProveResponse:
         semantics=semantics_to_pb(v.sem), inputs=format_to_pb(v.inputs), seconds=v.seconds,
         lemmas=[pb.LemmaResult(lemma=x.lemma, case=x.case,
                                status=_inverse(LEMMA_STATUS)[x.status], seconds=x.seconds,
-                               kind=x.kind, detail=x.detail) for x in v.lemmas],
+                               kind=x.kind, detail=x.detail, second=x.second)
+                for x in v.lemmas],
         contract=v.contract, reason=v.reason, cached=v.cached, route=v.route, solver=solver)
     cx = v.counterexample
     if cx is not None:
@@ -208,8 +209,8 @@ def verdict_from_pb(msg: pb.ProveResponse) -> Verdict:
     return Verdict(
         VERDICT[msg.verdict], msg.algorithm, format_from_pb(msg.format, "format"),
         semantics_from_pb(msg), format_from_pb(msg.inputs, "inputs"), msg.seconds,
-        [LemmaResult(x.lemma, x.case, LEMMA_STATUS[x.status], x.seconds, x.kind, x.detail)
-         for x in msg.lemmas],
+        [LemmaResult(x.lemma, x.case, LEMMA_STATUS[x.status], x.seconds, x.kind, x.detail,
+                     x.second) for x in msg.lemmas],
         msg.contract, cx, msg.reason, msg.cached, msg.route)
 
 

@@ -145,18 +145,22 @@ class Vector(_message.Message):
     def __init__(self, origin: _Optional[_Iterable[float]] = ..., inv_dir: _Optional[_Iterable[float]] = ..., box_min: _Optional[_Iterable[float]] = ..., box_max: _Optional[_Iterable[float]] = ..., parallel: _Optional[_Iterable[bool]] = ..., origin_hex: _Optional[_Iterable[str]] = ..., inv_dir_hex: _Optional[_Iterable[str]] = ..., box_min_hex: _Optional[_Iterable[str]] = ..., box_max_hex: _Optional[_Iterable[str]] = ...) -> None: ...
 
 class ProveOptions(_message.Message):
-    __slots__ = ("timeout_seconds", "jobs", "crosscheck_seconds", "search_seconds", "no_cache")
+    __slots__ = ("timeout_seconds", "jobs", "crosscheck_seconds", "search_seconds", "no_cache", "second_solver", "second_timeout_seconds")
     TIMEOUT_SECONDS_FIELD_NUMBER: _ClassVar[int]
     JOBS_FIELD_NUMBER: _ClassVar[int]
     CROSSCHECK_SECONDS_FIELD_NUMBER: _ClassVar[int]
     SEARCH_SECONDS_FIELD_NUMBER: _ClassVar[int]
     NO_CACHE_FIELD_NUMBER: _ClassVar[int]
+    SECOND_SOLVER_FIELD_NUMBER: _ClassVar[int]
+    SECOND_TIMEOUT_SECONDS_FIELD_NUMBER: _ClassVar[int]
     timeout_seconds: float
     jobs: int
     crosscheck_seconds: float
     search_seconds: float
     no_cache: bool
-    def __init__(self, timeout_seconds: _Optional[float] = ..., jobs: _Optional[int] = ..., crosscheck_seconds: _Optional[float] = ..., search_seconds: _Optional[float] = ..., no_cache: _Optional[bool] = ...) -> None: ...
+    second_solver: str
+    second_timeout_seconds: float
+    def __init__(self, timeout_seconds: _Optional[float] = ..., jobs: _Optional[int] = ..., crosscheck_seconds: _Optional[float] = ..., search_seconds: _Optional[float] = ..., no_cache: _Optional[bool] = ..., second_solver: _Optional[str] = ..., second_timeout_seconds: _Optional[float] = ...) -> None: ...
 
 class ProveRequest(_message.Message):
     __slots__ = ("format", "algorithm", "semantics", "inputs", "options")
@@ -173,20 +177,22 @@ class ProveRequest(_message.Message):
     def __init__(self, format: _Optional[_Union[Format, _Mapping]] = ..., algorithm: _Optional[_Union[Algorithm, _Mapping]] = ..., semantics: _Optional[_Union[Semantics, _Mapping]] = ..., inputs: _Optional[_Union[Format, _Mapping]] = ..., options: _Optional[_Union[ProveOptions, _Mapping]] = ...) -> None: ...
 
 class LemmaResult(_message.Message):
-    __slots__ = ("lemma", "case", "status", "seconds", "kind", "detail")
+    __slots__ = ("lemma", "case", "status", "seconds", "kind", "detail", "second")
     LEMMA_FIELD_NUMBER: _ClassVar[int]
     CASE_FIELD_NUMBER: _ClassVar[int]
     STATUS_FIELD_NUMBER: _ClassVar[int]
     SECONDS_FIELD_NUMBER: _ClassVar[int]
     KIND_FIELD_NUMBER: _ClassVar[int]
     DETAIL_FIELD_NUMBER: _ClassVar[int]
+    SECOND_FIELD_NUMBER: _ClassVar[int]
     lemma: str
     case: str
     status: LemmaStatus
     seconds: float
     kind: str
     detail: str
-    def __init__(self, lemma: _Optional[str] = ..., case: _Optional[str] = ..., status: _Optional[_Union[LemmaStatus, str]] = ..., seconds: _Optional[float] = ..., kind: _Optional[str] = ..., detail: _Optional[str] = ...) -> None: ...
+    second: str
+    def __init__(self, lemma: _Optional[str] = ..., case: _Optional[str] = ..., status: _Optional[_Union[LemmaStatus, str]] = ..., seconds: _Optional[float] = ..., kind: _Optional[str] = ..., detail: _Optional[str] = ..., second: _Optional[str] = ...) -> None: ...
 
 class TraceLine(_message.Message):
     __slots__ = ("op", "text")
