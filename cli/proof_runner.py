@@ -7,7 +7,8 @@ So the service runs each uncached proof in a fresh process of a *forkserver* (a 
 interpreter that never imported grpc; this module imports no grpc either), where the prover
 may fork as it likes; one proof per process also keeps concurrent proofs apart.
 
-Cache hits need no process: :func:`cached_verdict` reads the prover's cache in the server
+Proof processes run at a lower CPU priority (:data:`NICENESS`) than the server, so a long
+proof does not slow the quick calls down. Cache hits need no process: :func:`cached_verdict` reads the prover's cache in the server
 process (a lookup, no solver, no fork).
 """
 
@@ -35,6 +36,8 @@ PRELOAD = ["cli.proof_runner", "proofs.prover", "proofs.statements", "proofs.sea
            "raabb.sweep", "raabb.backends.bounds", "raabb.backends.numpy"]
 #: the name of every proof process starts with this
 PROCESS_PREFIX = "raabb-prove-"
+#: proof processes run this much nicer than the server (Unix nice increment)
+NICENESS = 10
 #: after a stop request, seconds a proof process gets to end on its own before it is killed
 STOP_GRACE = 5.0
 
@@ -101,6 +104,9 @@ def _child(spec: tuple, fmt: Format, sem: Semantics, inputs: Format, options: di
     (the server's log) and the process exits without an answer (the server says INTERNAL)."""
     # a process group of its own: the server can kill the proof and its solver workers at once
     os.setpgrp()
+    # below the server's priority (its workers inherit it): a long proof takes the CPU the
+    # quick calls leave, and cannot slow them down
+    os.nice(NICENESS)
     # the forkserver's environment is the one it started with: use the server's cache now
     os.environ["RAABB_CACHE"] = cache
     try:
