@@ -38,10 +38,12 @@ a product rounded in two directions is computed once (memoised on its operands, 
 the Dekker splits); each input is gathered and analysed once for both directions.
 
 Allocation: an operation allocates its result and a few temporaries. With glibc's
-default heap trimming, freed arrays are returned to the kernel and every new array
-page-faults, which costs more than the arithmetic itself; the first :class:`NumpyArith`
-therefore raises glibc's trim and mmap thresholds (:func:`tune_allocator`; set
-``RAABB_NO_MALLOPT=1`` to keep the defaults). It changes no result.
+default thresholds, arrays of 256 KiB and more are mmapped or trimmed away when freed,
+and every new one page-faults (measured: decide() on 32768-vector chunks ran at 5.6
+instead of 7.5 M tests/s, 65536-vector chunks at 4.6 instead of 7.2; no change at
+16384); the first :class:`NumpyArith` therefore raises glibc's trim and mmap
+thresholds (:func:`tune_allocator`; set ``RAABB_NO_MALLOPT=1`` to keep the defaults).
+It changes no result.
 """
 
 from __future__ import annotations
