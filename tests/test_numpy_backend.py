@@ -526,10 +526,6 @@ def test_predicates_and_comparisons_match_mpfr(fmt):
                 "neg", v)
 
 
-@pytest.mark.xfail(strict=True, reason="gmpy2 model: const(nan)/const(-nan) take an arbitrary "
-                   "sign bit (gmpy2.nan() leaves MPFR's NaN sign unset), so sign_bit of a NaN "
-                   "constant does not hold 'as the bits say' (raabb/arith.py); no verdict of a "
-                   "built-in algorithm depends on it")
 def test_mpfr_nan_constant_keeps_its_sign():
     """MpfrArith.const(-nan) has its sign bit set and const(nan) has it clear, whatever
     values were made before (the numpy backend keeps the given bits)."""

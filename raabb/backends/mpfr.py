@@ -204,7 +204,9 @@ class MpfrArith(Arith):
     def const(self, value: float) -> MVal:
         value = float(value)
         if math.isnan(value):
-            return MVal(gmpy2.nan())
+            # gmpy2.nan() may return a recycled object with either sign bit: set it from
+            # the bits of the value given (a NaN's sign is observable only via sign_bit)
+            return MVal(gmpy2.copy_sign(gmpy2.nan(), gmpy2.mpfr(math.copysign(1.0, value))))
         v = exact(value)
         if math.isfinite(value) and value != 0:
             for r in (Round.UP, Round.DOWN):
