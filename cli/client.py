@@ -195,6 +195,8 @@ class Client:
         finally:
             if done is None:
                 stream.cancel()           # Ctrl-C or an error here stops the server's work
+        if done is None:
+            raise RemoteError(grpc.StatusCode.UNKNOWN, "the sweep stream ended without its result")
         return wire.sweep_from_pb(rows, done)
 
     def check(self, alg: str | Algorithm, fmt: Format, vectors: Vectors,

@@ -8,8 +8,8 @@ interpreter that never imported grpc; this module imports no grpc either), where
 may fork as it likes; one proof per process also keeps concurrent proofs apart.
 
 Proof processes run at a lower CPU priority (:data:`NICENESS`) than the server, so a long
-proof does not slow the quick calls down. Cache hits need no process: :func:`cached_verdict` reads the prover's cache in the server
-process (a lookup, no solver, no fork).
+proof does not slow the quick calls down. Cache hits need no process: :func:`cached_verdict`
+reads the prover's cache in the server process (a look-up: no solver, no fork).
 """
 
 from __future__ import annotations

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -65,22 +66,26 @@ def fields(prefix: str = "", names: Mapping[str, str] | None = None) -> Iterator
 
 
 # --- enums ----------------------------------------------------------------------------------
-SUBNORMALS = {pb.SUBNORMALS_IEEE: "ieee", pb.SUBNORMALS_FTZ: "ftz"}
-NAN_MINMAX = {pb.NAN_MINMAX_IGNORE: "ignore", pb.NAN_MINMAX_PROPAGATE: "propagate",
-              pb.NAN_MINMAX_TERNARY: "ternary"}
-ZERO_TIMES_INF = {pb.ZERO_TIMES_INF_NAN: "nan", pb.ZERO_TIMES_INF_ZERO: "zero"}
-FLUSH = {pb.FLUSH_MODE_ZERO: "zero", pb.FLUSH_MODE_DIRECTED: "directed"}
-VERDICT = {pb.VERDICT_PROVED: "proved", pb.VERDICT_COUNTEREXAMPLE: "counterexample",
-           pb.VERDICT_UNKNOWN: "unknown"}
-LEMMA_STATUS = {pb.LEMMA_STATUS_PROVED: "proved", pb.LEMMA_STATUS_VIOLATED: "violated",
-                pb.LEMMA_STATUS_UNKNOWN: "unknown"}
+#: enum value -> the domain's word (the keys are the generated enum values)
+SUBNORMALS: dict[Any, str] = {pb.SUBNORMALS_IEEE: "ieee", pb.SUBNORMALS_FTZ: "ftz"}
+NAN_MINMAX: dict[Any, str] = {pb.NAN_MINMAX_IGNORE: "ignore",
+                              pb.NAN_MINMAX_PROPAGATE: "propagate",
+                              pb.NAN_MINMAX_TERNARY: "ternary"}
+ZERO_TIMES_INF: dict[Any, str] = {pb.ZERO_TIMES_INF_NAN: "nan", pb.ZERO_TIMES_INF_ZERO: "zero"}
+FLUSH: dict[Any, str] = {pb.FLUSH_MODE_ZERO: "zero", pb.FLUSH_MODE_DIRECTED: "directed"}
+VERDICT: dict[Any, str] = {pb.VERDICT_PROVED: "proved",
+                           pb.VERDICT_COUNTEREXAMPLE: "counterexample",
+                           pb.VERDICT_UNKNOWN: "unknown"}
+LEMMA_STATUS: dict[Any, str] = {pb.LEMMA_STATUS_PROVED: "proved",
+                                pb.LEMMA_STATUS_VIOLATED: "violated",
+                                pb.LEMMA_STATUS_UNKNOWN: "unknown"}
 
 
-def _inverse(table: dict[int, str]) -> dict[str, int]:
+def _inverse(table: dict[Any, str]) -> dict[str, Any]:
     return {v: k for k, v in table.items()}
 
 
-def _enum(table: dict[int, str], enum_type, value: int, field: str, default: str) -> str:
+def _enum(table: dict[Any, str], enum_type: Any, value: int, field: str, default: str) -> str:
     if value == 0:          # *_UNSPECIFIED: the documented default
         return default
     try:
@@ -149,8 +154,9 @@ def vectors_from_batch(batch: pb.VectorBatch, field: str = "vectors") -> Vectors
         if k != n3:
             raise FieldError(f"{field}.{f}", f"{field}.{f} must have as many elements as "
                              f"{field}.origin ({n3}); got {k}")
-    arrays = [np.array(getattr(batch, f), dtype=np.float64).reshape(-1, 3) for f in FLOAT_FIELDS]
-    return Vectors(*arrays, np.array(batch.parallel, dtype=bool).reshape(-1, 3))
+    o, inv, lo, hi = (np.array(getattr(batch, f), dtype=np.float64).reshape(-1, 3)
+                      for f in FLOAT_FIELDS)
+    return Vectors(o, inv, lo, hi, np.array(batch.parallel, dtype=bool).reshape(-1, 3))
 
 
 def vectors_to_batch(v: Vectors) -> pb.VectorBatch:

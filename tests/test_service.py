@@ -9,6 +9,7 @@ import multiprocessing
 import pathlib
 import re
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -28,7 +29,7 @@ from grpc_reflection.v1alpha import reflection_pb2, reflection_pb2_grpc
 from grpc_status import rpc_status
 
 from cli import codegen, proof_runner, wire
-from cli.client import Client
+from cli.client import Client, RemoteError
 from cli.cmd_prove import render_verdict
 from cli.main import main as cli_main
 from cli.rpc.raabb.v1 import raabb_pb2 as pb
@@ -529,6 +530,16 @@ def test_client_raises_field_errors(client: Client) -> None:
     with pytest.raises(InvalidParameter) as e:
         client.sweep([Format(8, 3)], ["naive"], "nope", 10, 0)
     assert e.value.parameter == "workload" and "workload" in str(e.value)
+
+
+def test_unreachable_server_is_a_remote_error() -> None:
+    """A client of a port nobody listens on raises RemoteError (UNAVAILABLE)."""
+    with socket.socket() as s:                # a port that was free a moment ago
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with Client(f"127.0.0.1:{port}") as c, pytest.raises(RemoteError) as e:
+        c.list_algorithms(deadline=5)
+    assert e.value.code == grpc.StatusCode.UNAVAILABLE
 
 
 def test_message_size_limit_is_resource_exhausted() -> None:
