@@ -37,7 +37,7 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
     head = {"proved": "PROVED", "counterexample": "COUNTEREXAMPLE", "unknown": "UNKNOWN"}[v.verdict]
     extra = f"; contract: {v.contract}" if v.contract else ""
     cached = ", cached" if v.cached else ""
-    out.append(f"verdict: {head} in {v.seconds:.2f} s ({_solver()}{extra}{cached})")
+    out.append(f"verdict: {head} in {v.seconds:.2f} s ({v.solver}{extra}{cached})")
     if v.reason:
         out.append(f"reason: {v.reason}")
     out.append(f"route: {v.route}")
@@ -85,12 +85,6 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
         if trace_lines is not None and len(cx.trace) > trace_lines:
             out.append(f"    ... {len(cx.trace) - trace_lines} more (--json has them all)")
     return "\n".join(out)
-
-
-def _solver() -> str:
-    from proofs.prover import solver_version
-
-    return solver_version()
 
 
 @click.command("prove")

@@ -14,7 +14,6 @@ reads the prover's cache in the server process (a look-up: no solver, no fork).
 
 from __future__ import annotations
 
-import json
 import multiprocessing
 import multiprocessing.connection
 import os
@@ -81,21 +80,8 @@ def _resolve(spec: tuple) -> Algorithm:
 
 def cached_verdict(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, *,
                    crosscheck: float, second_solver: str | None = None) -> Verdict | None:
-    """The cached verdict :func:`prover.prove` would return, or None (not cached, unreadable).
-
-    Mirrors prove()'s cache read (key options, file name); a mismatch only costs time: the
-    proof process then runs prove(), which finds or makes the entry itself.
-    """
-    t0 = time.monotonic()
-    key = prover.cache_key(alg, fmt, sem, inputs, {"crosscheck": crosscheck > 0,
-                                                   "second_solver": second_solver})
-    path = prover.cache_dir() / f"{key}.json"
-    try:
-        v = Verdict.from_dict(json.loads(path.read_text()), alg.name, fmt, sem, inputs)
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    v.seconds = time.monotonic() - t0
-    return v
+    """The cached verdict :func:`prover.prove` would return, or None (prover.cached)."""
+    return prover.cached(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver)
 
 
 def _child(spec: tuple, fmt: Format, sem: Semantics, inputs: Format, options: dict,

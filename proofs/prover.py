@@ -27,6 +27,7 @@ options, the solver version and this package's prover code.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -103,6 +104,7 @@ class Verdict:
     reason: str = ""
     cached: bool = False
     route: str = ""
+    solver: str = dataclasses.field(default_factory=lambda: solver_version())
 
     @property
     def exit_code(self) -> int:
@@ -113,7 +115,7 @@ class Verdict:
              "exp_bits": self.fmt.exp_bits, "frac_bits": self.fmt.frac_bits,
              "subnormals": self.fmt.subnormals, "semantics": self.sem.relevant(self.fmt),
              "inputs": self.inputs.name if self.inputs != FLOAT64 else "float64",
-             "seconds": round(self.seconds, 4), "solver": solver_version(),
+             "seconds": round(self.seconds, 4), "solver": self.solver,
              "contract": self.contract, "route": self.route, "cached": self.cached,
              "lemmas": [x.as_dict() for x in self.lemmas]}
         if self.counterexample is not None:
@@ -134,12 +136,19 @@ class Verdict:
             cx = Counterexample(v, c["found_by"], [tuple(t.split(": ", 1)) for t in c["trace"]])
         return cls(d["verdict"], alg_name, fmt, sem, inputs, d["seconds"],
                    [LemmaResult(**x) for x in d["lemmas"]], d.get("contract", ""), cx,
-                   d.get("reason", ""), True, d.get("route", ""))
+                   d.get("reason", ""), True, d.get("route", ""),
+                   d.get("solver", solver_version()))
 
 
 # --- worker side ------------------------------------------------------------------------------
-#: filled in the parent before the worker pool forks; workers read their task from it
+#: in a worker process: the tasks of the proof that forked it (set by _init_worker; the
+#: parent never shares one list between proofs, so concurrent prove() calls do not race)
 _TASKS: list[dict] = []
+
+
+def _init_worker(tasks: list[dict]) -> None:
+    global _TASKS
+    _TASKS = tasks
 
 
 def _case_constraint(case: str, h: dict) -> Any:
@@ -314,6 +323,7 @@ def _solve_cross(task: dict, t0: float) -> dict:
 
 
 # --- parent side -------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=1)
 def _prover_code_hash() -> str:
     h = hashlib.sha256()
     here = pathlib.Path(__file__).parent
@@ -342,12 +352,37 @@ def cache_key(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, optio
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-class _Pool:
-    """A fork pool over _TASKS that can be terminated at once."""
+def _cache_path(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, *,
+                crosscheck: float, second_solver: str | None) -> pathlib.Path:
+    options = {"crosscheck": crosscheck > 0, "second_solver": second_solver}
+    return cache_dir() / f"{cache_key(alg, fmt, sem, inputs, options)}.json"
 
-    def __init__(self, jobs: int) -> None:
+
+def cached(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
+           inputs: Format = FLOAT64, *, crosscheck: float = 2.0,
+           second_solver: str | None = None) -> "Verdict | None":
+    """The verdict prove() would return from its cache, or None (no entry, or unreadable)."""
+    t0 = time.monotonic()
+    path = _cache_path(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver)
+    try:
+        v = Verdict.from_dict(json.loads(path.read_text()), alg.name, fmt, sem, inputs)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None  # a damaged entry is ignored (prove() rewrites it)
+    v.seconds = time.monotonic() - t0
+    return v
+
+
+class _Pool:
+    """A fork pool over one proof's tasks that can be terminated at once.
+
+    With the fork start method the initializer's arguments reach the workers through the
+    fork itself: the tasks (which hold the algorithm, possibly a plug-in's functions) are
+    never pickled.
+    """
+
+    def __init__(self, jobs: int, tasks: list[dict]) -> None:
         ctx = multiprocessing.get_context("fork")
-        self._pool = ctx.Pool(processes=jobs)
+        self._pool = ctx.Pool(processes=jobs, initializer=_init_worker, initargs=(tasks,))
 
     def submit(self, i: int):
         return self._pool.apply_async(_run_task, (i,))
@@ -418,17 +453,11 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
         raise InvalidParameter("--solver", "one of " + ", ".join(SOLVERS), second_solver)
     t_start = time.monotonic()
     deadline = t_start + timeout
-    options = {"crosscheck": crosscheck > 0, "second_solver": second_solver}
-    key = cache_key(alg, fmt, sem, inputs, options)
-    cpath = cache_dir() / f"{key}.json"
-    if use_cache and cpath.exists():
-        try:
-            d = json.loads(cpath.read_text())
-            v = Verdict.from_dict(d, alg.name, fmt, sem, inputs)
-            v.seconds = time.monotonic() - t_start
+    cpath = _cache_path(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver)
+    if use_cache:
+        v = cached(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver)
+        if v is not None:
             return v
-        except (ValueError, KeyError, TypeError):
-            pass  # a damaged cache entry is ignored and rewritten
     verdict = _prove_uncached(alg, fmt, sem, inputs, deadline=deadline, jobs=jobs,
                               crosscheck=crosscheck, search_budget=search_budget,
                               export_smt2=export_smt2, should_stop=should_stop,
@@ -517,16 +546,16 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
     if tasks:
         for t in tasks:
             t.setdefault("timeout", max(0.5, deadline - time.monotonic()))
-        _TASKS[:] = tasks
-        pool = _Pool(min(jobs, len(tasks)))
+        pool = _Pool(min(jobs, len(tasks)), tasks)
         terminate = True
         try:
             pending = {i: pool.submit(i) for i in range(len(tasks))}
             results = _wait(pending, deadline + 1.0, should_stop, on_progress, [0], len(tasks))
-            terminate = False
+            # tasks still queued when the deadline passed must not run to their own time
+            # boxes: stop the workers now
+            terminate = any(r.get("detail") == "timeout" for r in results.values())
         finally:
             pool.close(terminate=terminate)
-            _TASKS.clear()
 
     disagreements = [r for r in results.values() if r.get("disagreement")]
     if disagreements:
