@@ -11,7 +11,8 @@ import sys
 
 import click
 
-from cli.common import exp_list, handle_errors, mant_list, semantics_from, semantics_options
+from cli.common import (exp_list, handle_errors, mant_list, semantics_from, semantics_options,
+                        server_option)
 from raabb import algorithms
 from raabb.formats import FLOAT64, Format, parse_input_format
 
@@ -121,10 +122,11 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
                    "(0: none).")
 @click.option("--plot", type=click.Path(dir_okay=False), default=None,
               help="With --table: write a PNG of proof time (and false-hit rate) against M.")
+@server_option
 @handle_errors
 def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosscheck,
               search_budget, as_json, export_smt2, no_cache, table, table_n, plot,
-              second_solver, solver_timeout, **kw):
+              second_solver, solver_timeout, server, **kw):
     """Prove that ALGORITHM never falsely misses at each format, or show a counterexample.
 
     Theorem: for every input vector of the input format (finite; box min <= max; a
@@ -143,9 +145,16 @@ def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosschec
     if plot and not table:
         from raabb.errors import InvalidParameter
         raise InvalidParameter("--plot", "used with --table", plot)
+    if server and export_smt2:
+        from raabb.errors import InvalidParameter
+        raise InvalidParameter("--export-smt2", "a local option (not with --server)", export_smt2)
+    client = None
+    if server:
+        from cli.client import Client
+        client = Client(server)
     verdicts = []
     rates: list[float | None] = []
-    tty = sys.stderr.isatty() and not as_json
+    tty = sys.stderr.isatty() and not as_json and client is None
     for fmt in fmts:
         bar = _bar(1, tty)
 
@@ -157,10 +166,16 @@ def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosschec
                 bar.refresh()
 
         try:
-            v = prove(alg, fmt, sem, inp, timeout=timeout, jobs=jobs, crosscheck=crosscheck,
-                      search_budget=search_budget, export_smt2=export_smt2,
-                      use_cache=not no_cache, on_progress=progress,
-                      second_solver=second_solver, second_timeout=solver_timeout)
+            if client is not None:
+                v = client.prove(algorithm if algorithm in algorithms.BUILTINS else alg, fmt, sem,
+                                 inp, timeout=timeout, jobs=jobs, crosscheck=crosscheck,
+                                 search_budget=search_budget, use_cache=not no_cache,
+                                 second_solver=second_solver, second_timeout=solver_timeout)
+            else:
+                v = prove(alg, fmt, sem, inp, timeout=timeout, jobs=jobs, crosscheck=crosscheck,
+                          search_budget=search_budget, export_smt2=export_smt2,
+                          use_cache=not no_cache, on_progress=progress,
+                          second_solver=second_solver, second_timeout=solver_timeout)
         finally:
             if bar is not None:
                 bar.close()
@@ -185,6 +200,8 @@ def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosschec
         click.echo(json.dumps(docs[0] if len(docs) == 1 and not table else docs, indent=2))
     if plot:
         _plot_table(verdicts, rates, plot)
+    if client is not None:
+        client.close()
     codes = {v.exit_code for v in verdicts}
     sys.exit(1 if 1 in codes else 3 if 3 in codes else 0)
 

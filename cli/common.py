@@ -53,6 +53,13 @@ def exp_list(text: str) -> list[int]:
     return parse_int_list(text, "--exp", *E_RANGE)
 
 
+def server_option(fn: Callable) -> Callable:
+    """--server HOST:PORT: run the command on a `raabb serve` instance instead of locally."""
+    return click.option("--server", default=None, metavar="HOST:PORT",
+                        help="Run on a raabb server (raabb serve) instead of locally; the "
+                             "output is the same.")(fn)
+
+
 def semantics_options(fn: Callable) -> Callable:
     """--nan-minmax, --zero-times-inf, --ftz-convert, --ftz-ops (hardware semantics)."""
     ch = Semantics.CHOICES

@@ -1,0 +1,47 @@
+"""The CLI's --server mode prints what the local command prints."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+from click.testing import CliRunner
+
+from cli.main import main
+from cli.service import create_server
+
+
+@pytest.fixture(scope="module")
+def served(tmp_path_factory):
+    """A real server on a free loopback port, sharing this module's proof cache."""
+    cache = tmp_path_factory.mktemp("cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("RAABB_CACHE", str(cache))
+        server, port = create_server("127.0.0.1:0", max_concurrent=4)
+        server.start()
+        yield f"127.0.0.1:{port}"
+        server.stop(0)
+
+
+def _normalise(text: str) -> str:
+    """Drop what differs between two runs of one proof: timings and the cache marker."""
+    text = re.sub(r"\d+\.\d+ s", "T s", text)
+    return text.replace(", cached", "")
+
+
+def test_prove_over_the_server_prints_what_the_local_command_prints(served):
+    """`raabb prove --server` gives the same verdict text and exit code as locally."""
+    args = ["prove", "--mant", "5", "--exp", "5", "--algorithm", "naive", "--crosscheck", "0"]
+    local = CliRunner().invoke(main, args)
+    remote = CliRunner().invoke(main, args + ["--server", served])
+    assert local.exit_code == remote.exit_code == 1, (local.output, remote.output)
+    assert _normalise(local.output) == _normalise(remote.output)
+
+
+def test_prove_over_the_server_keeps_local_errors_local(served):
+    """Bad input is rejected with exit 2 before any call; --export-smt2 is local-only."""
+    r = CliRunner().invoke(main, ["prove", "--mant", "0", "--server", served])
+    assert r.exit_code == 2 and "--mant must be in 1..52" in r.output
+    r = CliRunner().invoke(main, ["prove", "--mant", "3", "--export-smt2", "/tmp/x",
+                                  "--server", served])
+    assert r.exit_code == 2 and "--export-smt2" in r.output
