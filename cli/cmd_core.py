@@ -5,6 +5,11 @@ Thin: parse the options, call :mod:`raabb.sweep`, format the result. Bad input r
 ``Error: ...`` line with exit code 2.
 
 Exit codes: 0 success; 1 ``raabb check`` found false misses; 2 bad input; 130 cancelled.
+With ``--rtl-results``, ``raabb check`` exits 1 if the RTL (or the model) falsely misses a
+vector, else 5 if the RTL's decisions differ from the model's, else 0.
+
+``raabb vectors`` writes testbench files for an RTL simulation (:mod:`raabb.rtl`,
+docs/rtl-vectors.md); ``raabb check DIR --rtl-results FILE`` scores the simulation.
 
 JSON: ``raabb sweep --json`` prints the ``raabb.sweep/1`` object of
 :meth:`raabb.sweep.SweepResult.as_dict` (fields in the :mod:`raabb.sweep` docstring).
@@ -26,6 +31,7 @@ import click
 import numpy as np
 
 from raabb import algorithms
+from raabb import rtl as rtl_mod
 from raabb import sweep as sweep_mod
 from raabb import vectors as vectors_mod
 from raabb.errors import InvalidParameter
@@ -281,13 +287,23 @@ PRINT_CAP = 50
 @click.option("--json", "as_json", is_flag=True, help="Print a raabb.check/1 JSON object.")
 @click.option("--results", type=str, default=None,
               help="Write arrays exact and hit (bool, one per vector, file order) to an .npz.")
+@click.option("--rtl-results", type=str, default=None,
+              help="An RTL simulation's decisions to score: one 0/1 a line in vector order "
+                   "(# and // comments), or a `raabb vectors` directory holding hit_miss.txt. "
+                   "Exit 1 on a false miss, 5 on a mismatch with the model.")
 @handle_errors
 def check_cmd(vectors: str, mant: str, exp_: str, algorithm: str, subnormals: str,
-              as_json: bool, results: str | None, **kw: Any) -> None:
+              as_json: bool, results: str | None, rtl_results: str | None, **kw: Any) -> None:
     """Run one format's test on a vector file (.npz or hex text; see raabb/vectors.py).
 
     Prints the counts of a sweep row and every false miss (row index and the vector in
     hex). Exits 1 if there is a false miss, 0 otherwise.
+
+    VECTORS may also be a directory written by `raabb vectors` (or its manifest.json):
+    the port words are decoded and decided, and the options must match the manifest.
+    With --rtl-results the simulation's decisions are compared with the model's: every
+    RTL false miss and every mismatch is printed with its port words and vector; exit
+    1 on a false miss, 5 on a mismatch only, 0 if the RTL agrees everywhere.
     """
     sem = semantics_from(kw)
     fmt = Format(int_arg(exp_, "--exp", *E_RANGE), int_arg(mant, "--mant", *M_RANGE),
@@ -295,17 +311,30 @@ def check_cmd(vectors: str, mant: str, exp_: str, algorithm: str, subnormals: st
     alg = algorithms.get(algorithm)
     if results is not None and not results.lower().endswith(".npz"):
         raise InvalidParameter("--results", "a file name ending in .npz", results)
-    vec = vectors_mod.load(vectors)
+    manifest = None
+    if rtl_mod.manifest_path(vectors) is not None:
+        manifest, vec = rtl_mod.read_vector_set(vectors)
+        _match_manifest(manifest, vectors, fmt, alg.name, sem)
+    else:
+        vec = vectors_mod.load(vectors)
     res = sweep_mod.check_vectors(alg, fmt, vec, sem)
     if results:
         with open(results, "wb") as fh:
             np.savez(fh, exact=res.exact, hit=res.hit)
     fm = res.false_miss_rows
     row = res.row.as_dict()
+    cmp = None
+    if rtl_results is not None:
+        rtl_path = _rtl_results_path(rtl_results, manifest)
+        cmp = rtl_mod.compare(rtl_mod.read_rtl_results(rtl_path, len(vec)), res.hit, res.exact)
     if as_json:
         doc = {"schema": "raabb.check/1", "file": vectors, "format": fmt.as_dict(),
                "algorithm": alg.name, "semantics": sem.as_dict(), **row,
                "false_miss_rows": [{"row": int(i), **vec.row_hex(int(i))} for i in fm]}
+        if cmp is not None:
+            doc["rtl"] = {"file": str(rtl_path), **cmp.as_dict(),
+                          "rows": [_rtl_row(cmp, vec, int(i), manifest)
+                                   for i in _rtl_report_rows(cmp)]}
         click.echo(json.dumps(doc, indent=2))
     else:
         click.echo(f"{vectors}: {len(vec)} vectors, {alg.name} at {fmt.describe()}; "
@@ -321,11 +350,183 @@ def check_cmd(vectors: str, mant: str, exp_: str, algorithm: str, subnormals: st
             click.echo("\nno false misses")
         if results:
             click.echo(f"decisions written to {results}")
+        if cmp is not None:
+            _print_rtl(cmp, vec, str(rtl_path), manifest)
+    if cmp is not None:
+        sys.exit(cmp.exit_code)
     if len(fm):
         sys.exit(1)
+
+
+# --- raabb check --rtl-results -------------------------------------------------------------------
+def _match_manifest(doc: dict, where: str, fmt: Format, alg: str, sem: Any) -> None:
+    """The options of `raabb check` must be those the vector set was written for."""
+    m_fmt = rtl_mod.manifest_format(doc)
+    m_sem = rtl_mod.manifest_semantics(doc)
+    given = {"--mant": (fmt.frac_bits, m_fmt.frac_bits), "--exp": (fmt.exp_bits, m_fmt.exp_bits),
+             "--subnormals": (fmt.subnormals, m_fmt.subnormals),
+             "--algorithm": (alg, doc["algorithm"])}
+    for name in sem.CHOICES:
+        given["--" + name.replace("_", "-")] = (getattr(sem, name), getattr(m_sem, name))
+    for opt, (have, want) in given.items():
+        if have != want:
+            raise InvalidParameter(opt, f"{want!r}, as the manifest of {where} says", have,
+                                   hint="the expected decisions were written for it")
+
+
+def _rtl_results_path(path: str, manifest: dict | None) -> str:
+    import pathlib
+
+    p = pathlib.Path(path)
+    if p.is_dir():
+        name = (manifest or {}).get("files", {}).get("rtl_results", rtl_mod.FILES["rtl_results"])
+        return str(p / name)
+    return path
+
+
+def _rtl_report_rows(cmp: rtl_mod.RtlComparison) -> list[int]:
+    """False misses first, then the other mismatches, each in row order."""
+    fm = [int(i) for i in cmp.false_miss_rows]
+    seen = set(fm)
+    return fm + [int(i) for i in cmp.mismatch_rows if int(i) not in seen]
+
+
+def _rtl_row(cmp: rtl_mod.RtlComparison, vec: vectors_mod.Vectors, i: int,
+             manifest: dict | None) -> dict:
+    d: dict[str, Any] = {"row": i, "rtl": int(cmp.rtl[i]), "model": int(cmp.model[i]),
+                         "exact": int(cmp.exact[i]), "kind": cmp.kind(i)}
+    if manifest is not None:
+        pfmt = rtl_mod.manifest_format(manifest, "ports")
+        words = rtl_mod.encode(rtl_mod.port_values(vec[i]).reshape(-1), pfmt,
+                               manifest["encoding"])
+        d["words"] = dict(zip(rtl_mod.PORTS, words))
+    return {**d, **vec.row_hex(i)}
+
+
+def _print_rtl(cmp: rtl_mod.RtlComparison, vec: vectors_mod.Vectors, path: str,
+               manifest: dict | None) -> None:
+    n = len(cmp.rtl)
+    agree = int((cmp.rtl == cmp.model).sum())
+    click.echo(f"\nRTL results {path}: {n} decisions, {agree} agree with the model; "
+               f"RTL hits {int(cmp.rtl.sum())}, RTL false hits "
+               f"{int((cmp.rtl & ~cmp.exact).sum())}")
+    fm = [int(i) for i in cmp.false_miss_rows]
+    other = [i for i in _rtl_report_rows(cmp) if i not in set(fm)]
+    pfmt = rtl_mod.manifest_format(manifest, "ports") if manifest is not None else None
+
+    def show(rows: list[int]) -> None:
+        for i in rows[:PRINT_CAP]:
+            click.echo(f"  {i}: rtl {int(cmp.rtl[i])}, model {int(cmp.model[i])}, exact "
+                       f"{int(cmp.exact[i])}: {cmp.kind(i)}")
+            if pfmt is not None:
+                click.echo("      words  " + rtl_mod.row_words(vec, i, pfmt,
+                                                               manifest["encoding"]))
+            click.echo(f"      vector {_vector_hex(vec, i)}")
+        if len(rows) > PRINT_CAP:
+            click.echo(f"  ... and {len(rows) - PRINT_CAP} more (all in --json)")
+
+    if fm:
+        click.echo(f"RTL FALSE MISSES: {len(fm)} (the RTL misses a box the ray hits; "
+                   "vector: origin inv_dir box_min box_max parallel)")
+        show(fm)
+    if other:
+        click.echo(f"RTL MISMATCHES with the model (not false misses): {len(other)}")
+        show(other)
+    verdict = {0: "PASS: the RTL agrees with the model on every vector",
+               rtl_mod.EXIT_FALSE_MISS: "FAIL: false misses (exit 1)",
+               rtl_mod.EXIT_MISMATCH: "FAIL: the RTL differs from the model (exit 5)"}
+    click.echo("RTL " + verdict[cmp.exit_code])
+
+
+# --- raabb vectors --------------------------------------------------------------------------------
+@click.command("vectors")
+@click.option("--mant", required=True, help=f"Fraction bits M (wF), {M_RANGE[0]}..{M_RANGE[1]}.")
+@click.option("--exp", "exp_", default="11", show_default=True,
+              help=f"Exponent bits E (wE), {E_RANGE[0]}..{E_RANGE[1]}.")
+@click.option("--algorithm", default="interval", show_default=True,
+              help="The algorithm whose decisions are expected (see `raabb algorithms`).")
+@click.option("--workload", default="hard", show_default=True,
+              help="One of " + ", ".join(vectors_mod.WORKLOADS) + ".")
+@click.option("--n", "n_text", default="1000", show_default=True,
+              help=f"Vectors, 1..{rtl_mod.N_MAX:_}.")
+@click.option("--seed", "seed_text", default="0", show_default=True,
+              help="Workload seed, 0..2^64-1.")
+@click.option("--encoding", type=click.Choice(rtl_mod.ENCODINGS), default="flopoco",
+              show_default=True, help="FloPoCo words or IEEE 754 interchange bit patterns.")
+@click.option("--ports", type=click.Choice(rtl_mod.PORT_MODES), default="wide",
+              show_default=True,
+              help="wide: the ports carry the binary64 inputs (the RTL's phase 1 rounds them); "
+                   "narrow: each input rounded once to the format (--port-rounding).")
+@click.option("--port-rounding", type=click.Choice(rtl_mod.PORT_ROUNDINGS), default=None,
+              help="With --ports narrow: how each binary64 input becomes a format word "
+                   "[default: rne]; rtz is the authors' testbench (top bits of the word).")
+@click.option("--tiny", type=click.Choice(rtl_mod.TINY_POLICIES), default="error",
+              show_default=True,
+              help="FloPoCo words have no subnormals: refuse a port value below the least "
+                   "normal (naming the row), or flush it to a zero of its sign (decisions "
+                   "then for the flushed vector).")
+@click.option("--subnormals", default="ieee", show_default=True,
+              help="ieee or ftz (a FloPoCo datapath is ftz).")
+@semantics_options
+@click.option("--phase1", is_flag=True,
+              help="Also write phase1_low.hex / phase1_up.hex: every input rounded down / up "
+                   "to the format (what the RTL's phase-1 adders must produce).")
+@click.option("--out", required=True, type=str, help="Directory for the files (created).")
+@click.option("--json", "as_json", is_flag=True, help="Print the manifest (raabb.rtl-vectors/1).")
+@handle_errors
+def vectors_cmd(mant: str, exp_: str, algorithm: str, workload: str, n_text: str,
+                seed_text: str, encoding: str, ports: str, port_rounding: str | None, tiny: str,
+                subnormals: str, phase1: bool, out: str, as_json: bool, **kw: Any) -> None:
+    """Write testbench files for an RTL simulation and the expected decisions.
+
+    Files in --out: inputs.hex (12 words a vector, one a line: x0 y0 z0 x1 y1 z1 x2 y2 z2
+    idx idy idz = origin, box min, box max, inverse direction), parallel.hex (3 flags a
+    vector), expected.txt (model and exact decision a line), vectors.txt and
+    manifest.json. Layout and choices: docs/rtl-vectors.md. Score a simulation with
+    `raabb check DIR --rtl-results hit_miss.txt` and the same format options.
+    """
+    sem = semantics_from(kw)
+    fmt = Format(int_arg(exp_, "--exp", *E_RANGE), int_arg(mant, "--mant", *M_RANGE),
+                 subnormals_arg(subnormals))
+    alg = algorithms.get(algorithm)
+    vectors_mod.get_workload(workload)
+    n = int_arg(n_text, "--n", 1, rtl_mod.N_MAX)
+    seed = int_arg(seed_text, "--seed", 0, vectors_mod.SEED_MAX, "an integer in 0..2^64-1")
+    vs = rtl_mod.build_vector_set(alg, fmt, workload, n, seed, sem, encoding=encoding,
+                                  ports=ports, port_rounding=port_rounding, tiny=tiny)
+    doc = rtl_mod.write_vector_set(vs, out, phase1=phase1)
+    for note in doc["notes"]:
+        click.echo(f"note: {note}", err=True)
+    if as_json:
+        click.echo(json.dumps(doc, indent=2))
+        return
+    c, p = doc["counts"], doc["ports"]
+    click.echo(f"{out}: {c['n']} vectors of {workload} (seed {seed}) for {alg.name} at "
+               f"{fmt.describe()}; " + "; ".join(sem.describe(fmt)))
+    click.echo(f"  ports {p['mode']}: {encoding} words of {p['format']['name']}, "
+               f"{p['hex_digits']} hex digits ({p['layout']})"
+               + (f", rounded {p['rounding']} from binary64" if p["rounding"] else ""))
+    written = [f for k, f in doc["files"].items() if k != "rtl_results"]
+    click.echo("  files: " + ", ".join(written) + ", manifest.json; the testbench writes "
+               f"its decisions to {doc['files']['rtl_results']}")
+    click.echo(f"  model: {c['model_hits']} hits; exact: {c['exact_hits']} hits; "
+               f"{c['false_hits']} false hits, {c['false_misses']} false misses")
+    if doc["skipped"]:
+        click.echo("  skipped (invalid at the ports): "
+                   + "; ".join(f"{k}: {v}" for k, v in doc["skipped"].items()))
+    if doc["flushed_values"]:
+        click.echo(f"  flushed to zero (--tiny flush): {doc['flushed_values']} port values")
+    if c["exact_changed_hit_to_miss"] or c["exact_changed_miss_to_hit"]:
+        click.echo(f"  rounding to the ports changed the exact answer of "
+                   f"{c['exact_changed_hit_to_miss']} hits to misses and "
+                   f"{c['exact_changed_miss_to_hit']} misses to hits (source_vectors.txt)")
+    if c["false_misses"]:
+        click.echo(f"  warning: the model itself falsely misses {c['false_misses']} vectors "
+                   f"({alg.name} is not safe here; see raabb prove)")
 
 
 def register(main: click.Group) -> None:
     main.add_command(algorithms_cmd)
     main.add_command(sweep_cmd)
     main.add_command(check_cmd)
+    main.add_command(vectors_cmd)

@@ -1,0 +1,865 @@
+"""Testbench files for RTL simulation: FloPoCo and IEEE words, vector sets, RTL result lists.
+
+Layout and the choices behind it: ``docs/rtl-vectors.md``. In short:
+
+**Words.** :func:`encode_flopoco` / :func:`decode_flopoco` write and read FloPoCo words of a
+format (E = wE, M = wF): ``exn(2) sign(1) exponent(wE) fraction(wF)``, exception bits 00
+zero, 01 normal, 10 infinity, 11 NaN, exponent biased by 2^(wE-1)-1, as one hex number of
+ceil((3+wE+wF)/4) digits. :func:`encode_ieee` / :func:`decode_ieee` do the same for IEEE
+754 interchange bit patterns ``sign exponent fraction`` (1+E+M bits).
+
+>>> from raabb.formats import Format
+>>> encode_flopoco([1.0, -0.0, float("inf")], Format(8, 7))
+['13f80', '08000', '20000']
+>>> decode_flopoco(['13f80', '08000', '20000'], Format(8, 7)).tolist()
+[1.0, -0.0, inf]
+>>> encode_ieee([1.0, -2.0], Format(5, 10))
+['3c00', 'c000']
+
+Only values of the format are encoded: a value that would need rounding raises. FloPoCo
+words have no subnormals, so a non-zero value below the least normal raises too (what
+``raabb vectors`` does about it is ``tiny``, below). FloPoCo also reads exponent fields 0
+and 2^wE-1 as normal numbers (one binade beyond each end of IEEE's range); raabb's model of
+(E, M) has IEEE's range, so :func:`decode_flopoco` refuses those words.
+
+**Vector sets.** :func:`build_vector_set` draws a workload, turns each binary64 input into
+the word the RTL's input port takes (``ports``), and decides every vector with the model
+(:func:`raabb.sweep.check_vectors`: :func:`raabb.run.decide` and the exact reference) *on
+exactly the values the ports carry*. :func:`write_vector_set` writes the files and a JSON
+manifest; :func:`read_vector_set` reads them back (decoding the words, not trusting a
+side file). :func:`read_rtl_results` parses a simulation's hit/miss list and
+:func:`compare` scores it against the model.
+
+``ports="wide"``
+    the ports carry the input format (binary64): the RTL's phase 1 rounds each input to
+    [RTN, RTP] itself (paper §V). The decisions are the model's on the workload's vectors.
+``ports="narrow"``
+    the ports carry the target format, each binary64 input rounded once in
+    ``port_rounding`` (``rne``, ``rtn``, ``rtp`` or ``rtz``; the authors' testbench slices the
+    top bits of a binary64 FloPoCo word, which is ``rtz``). Phase 1 is then the identity,
+    and the decisions are the model's on the rounded vectors. A vector the rounding makes
+    invalid (an inverse direction rounded to 0 or infinity, a coordinate to infinity) is
+    skipped and the next one of the stream taken; the manifest counts them.
+
+``tiny`` (FloPoCo only): a port value below the least normal is refused (``error``, naming
+the row and the field) or written as a zero of its sign (``flush``, the convention of
+FloPoCo's IEEE input converter, which says "subnormal inputs must be flushed to zero"); the
+decisions are then those of the flushed vector.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import pathlib
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from raabb import __version__
+from raabb import vectors as vectors_mod
+from raabb.arith import Algorithm, Round
+from raabb.errors import InvalidParameter, InvalidVectors
+from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
+from raabb.vectors import Vectors
+
+ENCODINGS = ("flopoco", "ieee-hex")
+PORT_MODES = ("wide", "narrow")
+PORT_ROUNDINGS = ("rne", "rtn", "rtp", "rtz")
+TINY_POLICIES = ("error", "flush")
+#: the RTL's 12 floating-point ports of one vector, in file order (the paper's names:
+#: x0 the origin, x1 the box minimum, x2 the box maximum, id the inverse direction --
+#: the authors' Ray_AABB.v calls the last three divx, divy, divz)
+PORTS = ("x0", "y0", "z0", "x1", "y1", "z1", "x2", "y2", "z2", "idx", "idy", "idz")
+#: the raabb field of each port
+PORT_FIELDS = tuple(f"{f}.{a}" for f in ("origin", "box_min", "box_max", "inv_dir")
+                    for a in vectors_mod.AXES)
+#: the three parallel flags (the authors' ports x, y, z), in file order
+FLAG_PORTS = ("x", "y", "z")
+SCHEMA = "raabb.rtl-vectors/1"
+MANIFEST = "manifest.json"
+FILES = {"inputs": "inputs.hex", "parallel": "parallel.hex", "expected": "expected.txt",
+         "vectors": "vectors.txt", "source_vectors": "source_vectors.txt",
+         "phase1_low": "phase1_low.hex", "phase1_up": "phase1_up.hex",
+         "rtl_results": "hit_miss.txt"}
+#: the most vectors one set may hold (12 words a vector: 12 million lines)
+N_MAX = 1_000_000
+_U64 = np.uint64
+
+
+# --- word geometry ---------------------------------------------------------------------------
+def word_bits(fmt: Format, encoding: str) -> int:
+    """Bits of one word: 3 + E + M (FloPoCo) or 1 + E + M (IEEE).
+
+    >>> word_bits(Format(11, 52), "flopoco"), word_bits(Format(11, 52), "ieee-hex")
+    (66, 64)
+    """
+    _check_encoding(encoding)
+    return (3 if encoding == "flopoco" else 1) + fmt.exp_bits + fmt.frac_bits
+
+
+def hex_digits(fmt: Format, encoding: str) -> int:
+    """Hex digits of one word (zero-padded on the left)."""
+    return -(-word_bits(fmt, encoding) // 4)
+
+
+def layout(fmt: Format, encoding: str) -> str:
+    """The bit fields of a word, MSB first, as Verilog ranges.
+
+    >>> layout(Format(8, 7), "flopoco")
+    'exn[17:16] sign[15] exponent[14:7] fraction[6:0]'
+    """
+    e, m = fmt.exp_bits, fmt.frac_bits
+    top = word_bits(fmt, encoding) - 1
+    head = f"exn[{top}:{top - 1}] " if encoding == "flopoco" else ""
+    return (head + f"sign[{e + m}] exponent[{e + m - 1}:{m}] "
+            + (f"fraction[{m - 1}:0]" if m > 1 else "fraction[0]"))
+
+
+def _check_encoding(encoding: str) -> None:
+    if encoding not in ENCODINGS:
+        raise InvalidParameter("--encoding", "one of " + ", ".join(ENCODINGS), encoding)
+
+
+# --- classification of binary64 values against a format ---------------------------------------
+@dataclasses.dataclass(frozen=True)
+class _Fields:
+    """Per value: sign bit, kind (0 zero, 1 normal, 2 inf, 3 NaN, 4 subnormal, -1 not a
+    value of the format), biased exponent and fraction field (IEEE layout)."""
+
+    sign: np.ndarray
+    kind: np.ndarray
+    bexp: np.ndarray
+    frac: np.ndarray
+
+
+def _fields(values: Any, fmt: Format) -> _Fields:
+    x = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
+    sign = np.signbit(x)                                   # also the sign of a NaN
+    kind = np.full(x.shape, -1, np.int8)
+    bexp = np.zeros(x.shape, np.int64)
+    frac = np.zeros(x.shape, _U64)
+    kind[x == 0] = 0
+    kind[np.isinf(x)] = 2
+    kind[np.isnan(x)] = 3
+    fin = np.isfinite(x) & (x != 0)
+    m, ex = np.frexp(np.abs(np.where(fin, x, 1.0)))       # |x| = m 2^ex, m in [1/2, 1)
+    e = ex.astype(np.int64) - 1                            # |x| = sig 2^e, sig in [1, 2)
+    t = np.ldexp(m, fmt.frac_bits + 1)                     # sig 2^M: an integer iff on the grid
+    normal = fin & (e >= fmt.emin) & (e <= fmt.emax) & (t == np.floor(t))
+    kind[normal] = 1
+    bexp[normal] = e[normal] + fmt.bias
+    frac[normal] = (t[normal] - 2.0 ** fmt.frac_bits).astype(_U64)   # exact: < 2^52
+    if not fmt.ftz:
+        # |x| = k 2^(emin - M) with 1 <= k < 2^M; the shift is exact below 2^emin (larger
+        # lanes may overflow: they are not subnormals and are masked out)
+        with np.errstate(over="ignore"):
+            k = np.ldexp(np.abs(np.where(fin, x, 0.0)), fmt.frac_bits - fmt.emin)
+        sub = fin & (e < fmt.emin) & (k == np.floor(k))
+        kind[sub] = 4
+        frac[sub] = k[sub].astype(_U64)
+    return _Fields(sign, kind, bexp, frac)
+
+
+def representable(values: Any, fmt: Format, encoding: str = "ieee-hex") -> np.ndarray:
+    """Whether each binary64 value can be written as a word of ``fmt`` without rounding:
+    ±0, ±inf, NaN, a normal value of the format, or (IEEE encoding of a format with
+    subnormals only) a subnormal. FloPoCo words hold no subnormals."""
+    _check_encoding(encoding)
+    kind = _fields(values, fmt).kind
+    ok = kind >= 0
+    if encoding == "flopoco":
+        ok &= kind != 4
+    return ok
+
+
+def _refuse(values: Any, ok: np.ndarray, fmt: Format, encoding: str) -> None:
+    i = int(np.argmin(ok))
+    x = float(np.asarray(values, dtype=np.float64).reshape(-1)[i])
+    what = ("normal, zero, infinite or NaN: FloPoCo words have no subnormals"
+            if encoding == "flopoco" else "representable without rounding")
+    raise InvalidParameter(f"values[{i}]", f"a value of {fmt.name} ({what})", x.hex())
+
+
+def _words(ints: Iterable[int], digits: int) -> list[str]:
+    return [format(w, f"0{digits}x") for w in ints]
+
+
+# --- FloPoCo words ------------------------------------------------------------------------------
+#: FloPoCo's exception field per kind (zero, normal, inf, NaN)
+_EXN = np.array([0, 1, 2, 3], np.int64)
+
+
+def encode_flopoco(values: Any, fmt: Format) -> list[str]:
+    """FloPoCo words (hex strings) of binary64 values of ``fmt``.
+
+    Zero, infinity and NaN keep their sign bit and have exponent and fraction fields 0.
+
+    Raises:
+        InvalidParameter: naming ``values[i]``, for the first value that is not a value of
+            the format (it would need rounding, or is a subnormal).
+    """
+    ok = representable(values, fmt, "flopoco")
+    if not ok.all():
+        _refuse(values, ok, fmt, "flopoco")
+    f = _fields(values, fmt)
+    e, m = fmt.exp_bits, fmt.frac_bits
+    low = ((f.sign.astype(_U64) << _U64(e + m)) | (f.bexp.astype(_U64) << _U64(m)) | f.frac)
+    exn = _EXN[f.kind]
+    shift = 1 + e + m
+    return _words(((int(a) << shift) | int(b) for a, b in zip(exn, low)),
+                  hex_digits(fmt, "flopoco"))
+
+
+def _parse_hex(words: Sequence[str], fmt: Format, encoding: str) -> list[int]:
+    digits, bits = hex_digits(fmt, encoding), word_bits(fmt, encoding)
+    out = []
+    for i, w in enumerate(words):
+        t = str(w).strip().replace("_", "")
+        try:
+            v = int(t, 16) if 0 < len(t) <= digits and t.isalnum() else -1
+        except ValueError:
+            v = -1
+        if not 0 <= v < 1 << bits:
+            raise InvalidParameter(f"words[{i}]", f"a {bits}-bit {encoding} word of {fmt.name} "
+                                   f"(at most {digits} hex digits)", str(w))
+        out.append(v)
+    return out
+
+
+def decode_flopoco(words: Sequence[str], fmt: Format) -> np.ndarray:
+    """The binary64 values of FloPoCo words of ``fmt`` (float64 array).
+
+    The exponent and fraction fields of a zero, infinity or NaN are ignored (FloPoCo does
+    not define them). A NaN keeps its sign bit.
+
+    Raises:
+        InvalidParameter: naming ``words[i]``: not a hex word of the width, or a normal
+            word with exponent field 0 or 2^wE-1 (FloPoCo's extra binades, outside raabb's
+            model of the format).
+    """
+    ints = _parse_hex(words, fmt, "flopoco")
+    e, m = fmt.exp_bits, fmt.frac_bits
+    n = len(ints)
+    exn = np.fromiter((v >> (1 + e + m) for v in ints), np.int64, n)
+    sign = np.fromiter(((v >> (e + m)) & 1 for v in ints), np.int64, n).astype(bool)
+    bexp = np.fromiter(((v >> m) & ((1 << e) - 1) for v in ints), np.int64, n)
+    frac = np.fromiter((v & ((1 << m) - 1) for v in ints), np.int64, n)
+    extra = (exn == 1) & ((bexp == 0) | (bexp == (1 << e) - 1))
+    if extra.any():
+        i = int(np.argmax(extra))
+        raise InvalidParameter(f"words[{i}]", f"a FloPoCo word of {fmt.name} with exponent "
+                               f"field in 1..{(1 << e) - 2} (fields 0 and {(1 << e) - 1} are "
+                               "FloPoCo's extra binades, outside raabb's model of the format, "
+                               "whose exponent range is IEEE's)", words[i])
+    with np.errstate(over="ignore"):   # lanes of zeros, infinities and NaN are replaced
+        mag = np.ldexp(1.0 + np.ldexp(frac.astype(np.float64), -m), bexp - fmt.bias)
+    mag = np.select([exn == 0, exn == 2, exn == 3], [0.0, np.inf, np.nan], mag)
+    return np.copysign(mag, np.where(sign, -1.0, 1.0))   # copysign also signs a NaN
+
+
+# --- IEEE interchange words ---------------------------------------------------------------------
+def encode_ieee(values: Any, fmt: Format) -> list[str]:
+    """IEEE 754 interchange bit patterns (hex strings) of binary64 values of ``fmt``.
+
+    A NaN is written as the quiet NaN with fraction ``1 << (M-1)`` and the value's sign bit.
+    Subnormals are encoded when the format has them (``subnormals="ieee"``).
+
+    Raises:
+        InvalidParameter: naming ``values[i]``, for the first value that is not a value of
+            the format.
+    """
+    ok = representable(values, fmt, "ieee-hex")
+    if not ok.all():
+        _refuse(values, ok, fmt, "ieee-hex")
+    f = _fields(values, fmt)
+    e, m = fmt.exp_bits, fmt.frac_bits
+    top = (1 << e) - 1
+    # zero and subnormal: exponent field 0; infinity and NaN: all ones
+    bexp = np.select([f.kind == 1, (f.kind == 2) | (f.kind == 3)], [f.bexp, top], 0).astype(_U64)
+    frac = np.where(f.kind == 3, _U64(1 << (m - 1)), np.where(f.kind == 2, _U64(0), f.frac))
+    bits = (f.sign.astype(_U64) << _U64(e + m)) | (bexp << _U64(m)) | frac.astype(_U64)
+    return _words((int(b) for b in bits), hex_digits(fmt, "ieee-hex"))
+
+
+def decode_ieee(words: Sequence[str], fmt: Format) -> np.ndarray:
+    """The binary64 values of IEEE interchange bit patterns of ``fmt`` (float64 array).
+
+    Raises:
+        InvalidParameter: naming ``words[i]``: not a hex word of the width, or a subnormal
+            pattern of a flush-to-zero format (not a value of it).
+    """
+    ints = _parse_hex(words, fmt, "ieee-hex")
+    e, m = fmt.exp_bits, fmt.frac_bits
+    n = len(ints)
+    sign = np.fromiter(((v >> (e + m)) & 1 for v in ints), np.int64, n).astype(bool)
+    bexp = np.fromiter(((v >> m) & ((1 << e) - 1) for v in ints), np.int64, n)
+    frac = np.fromiter((v & ((1 << m) - 1) for v in ints), np.int64, n).astype(np.float64)
+    top = (1 << e) - 1
+    sub = (bexp == 0) & (frac != 0)
+    if fmt.ftz and sub.any():
+        i = int(np.argmax(sub))
+        raise InvalidParameter(f"words[{i}]", f"a value of {fmt.name}, which has no subnormals",
+                               words[i])
+    with np.errstate(over="ignore"):   # the all-ones lanes are replaced by inf / NaN
+        normal = np.ldexp(1.0 + np.ldexp(frac, -m), bexp - fmt.bias)
+    mag = np.select([(bexp == top) & (frac == 0), bexp == top, bexp == 0],
+                    [np.inf, np.nan, np.ldexp(frac, fmt.emin - m)], normal)
+    return np.copysign(mag, np.where(sign, -1.0, 1.0))   # copysign also signs a NaN
+
+
+def encode(values: Any, fmt: Format, encoding: str) -> list[str]:
+    """:func:`encode_flopoco` or :func:`encode_ieee` by name."""
+    _check_encoding(encoding)
+    return (encode_flopoco if encoding == "flopoco" else encode_ieee)(values, fmt)
+
+
+def decode(words: Sequence[str], fmt: Format, encoding: str) -> np.ndarray:
+    """:func:`decode_flopoco` or :func:`decode_ieee` by name."""
+    _check_encoding(encoding)
+    return (decode_flopoco if encoding == "flopoco" else decode_ieee)(words, fmt)
+
+
+# --- ports ------------------------------------------------------------------------------------
+def port_values(v: Vectors) -> np.ndarray:
+    """The (n, 12) binary64 values of the 12 ports (:data:`PORTS` order: origin, box min,
+    box max, inverse direction; raabb's :class:`Vectors` order differs)."""
+    return np.concatenate([v.origin, v.box_min, v.box_max, v.inv_dir], axis=1)
+
+
+def vectors_from_ports(values: np.ndarray, parallel: np.ndarray) -> Vectors:
+    """The inverse of :func:`port_values`."""
+    a = np.asarray(values, dtype=np.float64).reshape(-1, 12)
+    return Vectors(a[:, 0:3], a[:, 9:12], a[:, 3:6], a[:, 6:9], parallel)
+
+
+def round_to_format(x: np.ndarray, fmt: Format, sem: Semantics, rounding: str) -> np.ndarray:
+    """Binary64 values rounded to ``fmt`` by the model's converter (``ar.convert``, so with
+    ``sem.ftz_convert`` under flush-to-zero); ``rtz`` is RTN for a value with a clear sign
+    bit and RTP for one with it set."""
+    from raabb.backends.numpy import NumpyArith
+
+    if rounding not in PORT_ROUNDINGS:
+        raise InvalidParameter("--port-rounding", "one of " + ", ".join(PORT_ROUNDINGS),
+                               rounding)
+    ar = NumpyArith(fmt, sem)
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    flat = ar.input(x.reshape(-1))
+
+    def cvt(rnd: Round) -> np.ndarray:
+        return np.broadcast_to(ar.convert(flat, rnd=rnd).a, flat.a.shape)
+
+    if rounding == "rtz":
+        out = np.where(np.signbit(flat.a), cvt(Round.UP), cvt(Round.DOWN))
+    else:
+        out = cvt({"rne": Round.NEAREST, "rtn": Round.DOWN, "rtp": Round.UP}[rounding])
+    return np.array(out).reshape(x.shape)
+
+
+def _invalid_masks(v: Vectors) -> dict[str, np.ndarray]:
+    """Rows breaking the rules of :meth:`Vectors.validate`, per rule (the final set is
+    validated as well, so a rule missed here fails loudly rather than silently)."""
+    par = v.parallel
+    return {
+        "a coordinate is infinite": (np.isinf(v.origin) | np.isinf(v.box_min)
+                                     | np.isinf(v.box_max)).any(axis=1),
+        "an inverse direction is 0 or infinite on a non-parallel axis":
+            (~par & ((v.inv_dir == 0) | np.isinf(v.inv_dir))).any(axis=1),
+        "a value is NaN": np.concatenate([np.isnan(getattr(v, f)) for f in
+                                          vectors_mod.FLOAT_FIELDS], axis=1).any(axis=1),
+        "box min > box max": (v.box_min > v.box_max).any(axis=1),
+    }
+
+
+# --- vector sets ----------------------------------------------------------------------------
+@dataclasses.dataclass
+class VectorSet:
+    """A testbench vector set: the port values and the model's decisions for them.
+
+    Attributes:
+        vectors: what the ports carry, as binary64 :class:`Vectors` (port values).
+        source: the workload's vectors these were made from (equal to ``vectors`` unless
+            ``ports="narrow"`` rounded them or ``tiny="flush"`` flushed a value).
+        index: each row's position in the workload's stream.
+        model_hit, exact_hit: the model's decision at ``fmt`` and the exact answer, for
+            ``vectors``. source_exact_hit: the exact answer for ``source``.
+        skipped: vectors of the stream left out, per reason (invalid after rounding).
+        flushed: values written as zero under ``tiny="flush"``.
+    """
+
+    fmt: Format
+    sem: Semantics
+    algorithm: str
+    encoding: str
+    ports: str
+    port_rounding: str | None
+    tiny: str
+    workload: str
+    seed: int
+    vectors: Vectors
+    source: Vectors
+    index: np.ndarray
+    model_hit: np.ndarray
+    exact_hit: np.ndarray
+    source_exact_hit: np.ndarray
+    skipped: dict[str, int]
+    flushed: int
+    counts: dict[str, int]
+
+    @property
+    def port_format(self) -> Format:
+        return FLOAT64 if self.ports == "wide" else self.fmt
+
+    def kinds(self) -> np.ndarray | None:
+        return vectors_mod.kinds_at(self.workload, self.index)
+
+
+def _tiny_mask(values: np.ndarray, fmt: Format) -> np.ndarray:
+    """Non-zero finite values below the least normal of ``fmt``."""
+    a = np.abs(values)
+    return np.isfinite(a) & (a != 0) & (a < float(fmt.min_normal))
+
+
+def _check_options(encoding: str, ports: str, port_rounding: str | None, tiny: str,
+                   n: int) -> str | None:
+    _check_encoding(encoding)
+    if ports not in PORT_MODES:
+        raise InvalidParameter("--ports", "one of " + ", ".join(PORT_MODES), ports)
+    if ports == "wide" and port_rounding is not None:
+        raise InvalidParameter("--port-rounding", "given only with --ports narrow (wide "
+                               "ports carry the binary64 inputs unrounded)", port_rounding)
+    if ports == "narrow":
+        port_rounding = port_rounding or "rne"
+        if port_rounding not in PORT_ROUNDINGS:
+            raise InvalidParameter("--port-rounding", "one of " + ", ".join(PORT_ROUNDINGS),
+                                   port_rounding)
+    if tiny not in TINY_POLICIES:
+        raise InvalidParameter("--tiny", "one of " + ", ".join(TINY_POLICIES), tiny)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= N_MAX:
+        raise InvalidParameter("--n", f"an integer in 1..{N_MAX:_}", n)
+    return port_rounding
+
+
+def build_vector_set(alg: Algorithm, fmt: Format, workload: str, n: int, seed: int,
+                     sem: Semantics = DEFAULT_SEMANTICS, *, encoding: str = "flopoco",
+                     ports: str = "wide", port_rounding: str | None = None,
+                     tiny: str = "error") -> VectorSet:
+    """n vectors of a seeded workload as the RTL's ports take them, with the model's
+    decisions for exactly those port values (module docstring: ``ports``, ``tiny``).
+
+    The stream is read in order; a vector that is invalid once rounded (``narrow``) or
+    flushed is skipped, and counted per reason in ``skipped``.
+
+    Raises:
+        InvalidParameter: a parameter out of range; or, with ``tiny="error"``, a kept
+            vector with a port value FloPoCo cannot hold, naming the row (its position in
+            the stream), the port and the value.
+    """
+    from raabb.reference import exact_hits
+    from raabb.sweep import check_vectors
+
+    port_rounding = _check_options(encoding, ports, port_rounding, tiny, n)
+    vectors_mod.get_workload(workload)
+    seed = vectors_mod.check_seed(seed)
+    pfmt = FLOAT64 if ports == "wide" else fmt
+    kept: list[Vectors] = []
+    kept_src: list[Vectors] = []
+    kept_idx: list[np.ndarray] = []
+    skipped: dict[str, int] = {}
+    flushed = 0
+    have = start = 0
+    # bounded: a workload the rounding wrecks fails with a message instead of looping
+    limit = 8 * n + 4 * vectors_mod.SHARD_SIZE
+    while have < n:
+        if start >= limit:
+            raise InvalidParameter(
+                "--n", f"at most the {have} vectors that stay valid in the first {start} of "
+                f"the stream at {pfmt.name} ports", n,
+                hint="skipped: " + "; ".join(f"{k}: {c}" for k, c in skipped.items()))
+        stop = start + max(n - have, 1024)
+        src = vectors_mod.stream(workload, seed, start, stop)
+        vals = port_values(src)
+        if ports == "narrow":
+            with np.errstate(all="ignore"):
+                vals = round_to_format(vals, fmt, sem, port_rounding)
+        small = (_tiny_mask(vals, pfmt) if encoding == "flopoco"
+                 else np.zeros(vals.shape, bool))
+        if tiny == "flush":
+            # FloPoCo's input convention: a zero of the value's sign
+            vals = np.where(small, np.copysign(0.0, vals), vals)
+        port = vectors_from_ports(vals, src.parallel)
+        masks = _invalid_masks(port)
+        bad = np.zeros(len(port), bool)
+        first_reason = {}
+        for reason, m in masks.items():
+            first_reason[reason] = m & ~bad      # each row counted under its first reason
+            bad |= m
+        take = np.flatnonzero(~bad)[: n - have]
+        used = int(take[-1]) + 1 if len(take) else len(port)   # rows of this chunk passed over
+        for reason, m in first_reason.items():
+            c = int(m[:used].sum())
+            if c:
+                skipped[reason] = skipped.get(reason, 0) + c
+        if tiny == "error" and small[take].any():
+            r, k = np.argwhere(small[take])[0]
+            row, x = start + int(take[r]), float(np.asarray(vals)[take[r], k])
+            raise InvalidParameter(
+                "--tiny", "flush when a port value is below the least normal", "error",
+                hint=f"row {row}, port {PORTS[k]} ({PORT_FIELDS[k]}) is {x.hex()}, below the "
+                f"least normal {float(pfmt.min_normal).hex()} of {pfmt.name}: FloPoCo words "
+                "have no subnormals; use --tiny flush (a zero of its sign, as FloPoCo's input "
+                "converter) or --encoding ieee-hex"
+                + (", or --subnormals ftz" if ports == "narrow" else ""))
+        flushed += int(small[take].sum())
+        kept.append(port[take])
+        kept_src.append(src[take])
+        kept_idx.append(start + take)
+        have += len(take)
+        start = stop
+    v = Vectors.concat(kept).validate("the port values")
+    source = Vectors.concat(kept_src)
+    index = np.concatenate(kept_idx).astype(np.int64)
+    res = check_vectors(alg, fmt, v, sem)
+    hit, exact = res.hit, res.exact
+    src_exact = exact if v.equals(source) else exact_hits(source)
+    counts = {"n": len(v), "model_hits": int(hit.sum()), "exact_hits": int(exact.sum()),
+              "false_hits": int((hit & ~exact).sum()), "false_misses": int((exact & ~hit).sum()),
+              "source_exact_hits": int(src_exact.sum()),
+              "exact_changed_hit_to_miss": int((src_exact & ~exact).sum()),
+              "exact_changed_miss_to_hit": int((~src_exact & exact).sum())}
+    return VectorSet(fmt, sem, alg.name, encoding, ports, port_rounding, tiny, workload, seed,
+                     v, source, index, hit, exact, src_exact, skipped, flushed, counts)
+
+
+# --- files ------------------------------------------------------------------------------------
+def _header(lines: list[str]) -> list[str]:
+    """``//`` comments: $readmemh/$readmemb skip them (``#`` would be a syntax error)."""
+    return ["// " + ln for ln in lines]
+
+
+def _word_file(words: list[str], per: int, head: list[str]) -> str:
+    out = _header(head)
+    for i in range(0, len(words), per):
+        out.append(f"// vector {i // per}")
+        out.extend(words[i:i + per])
+    return "\n".join(out) + "\n"
+
+
+def _encode_ports(vals: np.ndarray, pfmt: Format, encoding: str, what: str,
+                  index: np.ndarray) -> list[str]:
+    try:
+        return encode(vals.reshape(-1), pfmt, encoding)
+    except InvalidParameter as e:
+        i = int(str(e.parameter)[len("values["):-1])
+        r, k = divmod(i, 12)
+        raise InvalidParameter(
+            what, f"words of {pfmt.name} ({e.allowed})", e.value,
+            hint=f"row {r} (stream index {int(index[r])}), port {PORTS[k]} "
+            f"({PORT_FIELDS[k]})") from None
+
+
+def manifest_dict(vs: VectorSet, files: dict[str, str]) -> dict:
+    """The ``raabb.rtl-vectors/1`` manifest of a vector set (fields: docs/rtl-vectors.md)."""
+    pfmt = vs.port_format
+    notes = []
+    if vs.encoding == "flopoco" and not vs.fmt.ftz:
+        notes.append("FloPoCo operators have no subnormals, but the model assumes IEEE "
+                     "subnormals inside the datapath (--subnormals ieee): use --subnormals ftz "
+                     "to model a FloPoCo datapath")
+    if vs.encoding == "flopoco":
+        notes.append("raabb models IEEE's exponent range; FloPoCo operators also use exponent "
+                     "fields 0 and 2^wE-1 as normal binades, so a vector whose intermediates "
+                     "overflow or underflow can differ (docs/rtl-vectors.md)")
+    return {
+        "schema": SCHEMA, "raabb_version": __version__,
+        "format": {**vs.fmt.as_dict(), "name": vs.fmt.name},
+        "semantics": vs.sem.as_dict(), "algorithm": vs.algorithm,
+        "encoding": vs.encoding,
+        "ports": {"mode": vs.ports, "format": {**pfmt.as_dict(), "name": pfmt.name},
+                  "rounding": vs.port_rounding, "word_bits": word_bits(pfmt, vs.encoding),
+                  "hex_digits": hex_digits(pfmt, vs.encoding),
+                  "layout": layout(pfmt, vs.encoding), "order": list(PORTS),
+                  "fields": list(PORT_FIELDS), "flags": list(FLAG_PORTS)},
+        "target_word": {"word_bits": word_bits(vs.fmt, vs.encoding),
+                        "hex_digits": hex_digits(vs.fmt, vs.encoding),
+                        "layout": layout(vs.fmt, vs.encoding)},
+        "tiny": vs.tiny if vs.encoding == "flopoco" else None,
+        "workload": vs.workload, "seed": vs.seed,
+        "first_index": int(vs.index[0]), "last_index": int(vs.index[-1]),
+        "skipped": dict(vs.skipped), "flushed_values": vs.flushed,
+        "counts": dict(vs.counts), "files": dict(files), "notes": notes,
+    }
+
+
+def write_vector_set(vs: VectorSet, out: str | pathlib.Path, *, phase1: bool = False) -> dict:
+    """Write the files of a vector set into directory ``out`` (created); returns the
+    manifest, also written as ``out/manifest.json``.
+
+    Files: ``inputs.hex`` (12 words a vector, one a line), ``parallel.hex`` (3 flags a
+    vector, one a line), ``expected.txt`` (model and exact decision, one vector a line),
+    ``vectors.txt`` (the port values in raabb's text format), ``source_vectors.txt`` (the
+    workload's vectors, when rounding or flushing changed them) and, with ``phase1``
+    (wide ports only), ``phase1_low.hex`` / ``phase1_up.hex``: every input rounded down /
+    up to the format by the model's converter, which is what the RTL's phase-1 adders must
+    produce (x0LOW, x0UP, ...).
+    """
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    n = len(vs.vectors)
+    pfmt = vs.port_format
+    vals = port_values(vs.vectors)
+    enc_name = {"flopoco": "FloPoCo", "ieee-hex": "IEEE 754 interchange"}[vs.encoding]
+    words = _encode_ports(vals, pfmt, vs.encoding, "inputs", vs.index)
+    files = {k: FILES[k] for k in ("inputs", "parallel", "expected", "vectors", "rtl_results")}
+    head = [f"raabb {__version__} rtl vectors: {n} vectors x 12 words, one word a line, in "
+            "the order " + " ".join(PORTS),
+            "x0 y0 z0 origin, x1 y1 z1 box min, x2 y2 z2 box max, idx idy idz inverse direction",
+            f"words: {enc_name} {pfmt.name} ({hex_digits(pfmt, vs.encoding)} hex digits: "
+            f"{layout(pfmt, vs.encoding)}); ports: {vs.ports}"
+            + (f", rounded {vs.port_rounding} from binary64" if vs.port_rounding else
+               ", the binary64 inputs unrounded")]
+    (out / FILES["inputs"]).write_text(_word_file(words, 12, head), encoding="ascii")
+    flags = ["1" if p else "0" for p in vs.vectors.parallel.reshape(-1)]
+    (out / FILES["parallel"]).write_text(_word_file(flags, 3, [
+        f"raabb rtl vectors: {n} vectors x 3 parallel flags (x y z), one a line; 1: the ray "
+        "is parallel to that axis (its idx/idy/idz word is ignored)"]), encoding="ascii")
+    kinds = vs.kinds()
+    lines = _header([
+        f"raabb expected decisions: {vs.algorithm} at {vs.fmt.name}, one vector a line: "
+        "<model> <exact>, 1 hit 0 miss",
+        "model: the algorithm at the format on the port values; exact: the exact answer for "
+        "the same values",
+        "a false miss is exact 1 where the RTL says 0; trailing comment: row, stream index"
+        + (", kind" if kinds is not None else "")])
+    for i in range(n):
+        k = f" {kinds[i]}" if kinds is not None else ""
+        lines.append(f"{int(vs.model_hit[i])} {int(vs.exact_hit[i])} // {i} @{int(vs.index[i])}{k}")
+    (out / FILES["expected"]).write_text("\n".join(lines) + "\n", encoding="ascii")
+    vectors_mod.save(out / FILES["vectors"], vs.vectors)
+    if not vs.vectors.equals(vs.source):
+        vectors_mod.save(out / FILES["source_vectors"], vs.source)
+        files["source_vectors"] = FILES["source_vectors"]
+    if phase1:
+        if vs.ports != "wide":
+            raise InvalidParameter("--phase1", "used with --ports wide (narrow ports carry "
+                                   "format values: phase 1 is the identity)", True)
+        for key, rnd in (("phase1_low", "rtn"), ("phase1_up", "rtp")):
+            with np.errstate(all="ignore"):
+                r = round_to_format(vals, vs.fmt, vs.sem, rnd)
+            w = _encode_ports(r, vs.fmt, vs.encoding, "--phase1", vs.index)
+            (out / FILES[key]).write_text(_word_file(w, 12, [
+                f"raabb phase-1 words: every input rounded {rnd.upper()} to {vs.fmt.name} by the "
+                "model's converter (the RTL's x0" + ("LOW" if rnd == "rtn" else "UP") + " ...)",
+                "order " + " ".join(PORTS) + f"; {layout(vs.fmt, vs.encoding)}"]),
+                encoding="ascii")
+            files[key] = FILES[key]
+    doc = manifest_dict(vs, files)
+    (out / MANIFEST).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    return doc
+
+
+def read_lines(path: str | pathlib.Path) -> list[tuple[int, list[str]]]:
+    """(line number, tokens) of every non-blank line; ``//`` and ``#`` start comments."""
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise InvalidVectors("no such file", source=str(path))
+    try:
+        text = path.read_text(encoding="ascii")
+    except (OSError, UnicodeDecodeError) as e:
+        raise InvalidVectors(f"cannot read as ASCII text ({e})", source=str(path)) from None
+    out = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        body = line.split("//", 1)[0].split("#", 1)[0].split()
+        if body:
+            out.append((lineno, body))
+    return out
+
+
+def _one_per_line(path: pathlib.Path, what: str) -> list[tuple[int, str]]:
+    out = []
+    for lineno, toks in read_lines(path):
+        if len(toks) != 1:
+            raise InvalidVectors(f"line {lineno} has {len(toks)} fields; one {what} a line",
+                                 source=str(path))
+        out.append((lineno, toks[0]))
+    return out
+
+
+def manifest_path(path: str | pathlib.Path) -> pathlib.Path | None:
+    """The manifest named by ``path`` (a vector-set directory or its manifest.json), or None."""
+    p = pathlib.Path(path)
+    if p.is_dir():
+        return p / MANIFEST
+    return p if p.name == MANIFEST or p.suffix.lower() == ".json" else None
+
+
+def read_manifest(path: str | pathlib.Path) -> dict:
+    """The manifest of a vector-set directory (or the manifest file itself)."""
+    mp = manifest_path(path)
+    if mp is None or not mp.is_file():
+        raise InvalidVectors(f"no {MANIFEST} (write one with raabb vectors --out DIR)",
+                             source=str(path))
+    try:
+        doc = json.loads(mp.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise InvalidVectors(f"not a readable JSON manifest ({e})", source=str(mp)) from None
+    if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
+        raise InvalidVectors(f"schema is {doc.get('schema') if isinstance(doc, dict) else None!r}"
+                             f"; expected {SCHEMA!r}", source=str(mp))
+    return doc
+
+
+def manifest_format(doc: dict, key: str = "format") -> Format:
+    d = doc[key] if key == "format" else doc["ports"]["format"]
+    return Format(int(d["exp_bits"]), int(d["frac_bits"]), str(d["subnormals"]))
+
+
+def manifest_semantics(doc: dict) -> Semantics:
+    return Semantics(**doc["semantics"])
+
+
+def read_vector_set(path: str | pathlib.Path) -> tuple[dict, Vectors]:
+    """The manifest and the port values of a vector set, decoded from its word files.
+
+    Raises:
+        InvalidVectors: a missing or malformed file, naming it and the line.
+    """
+    doc = read_manifest(path)
+    base = manifest_path(path).parent  # type: ignore[union-attr]
+    pfmt = manifest_format(doc, "ports")
+    encoding = doc["encoding"]
+    n = int(doc["counts"]["n"])
+    wpath = base / doc["files"]["inputs"]
+    lines = _one_per_line(wpath, "word")
+    if len(lines) != 12 * n:
+        raise InvalidVectors(f"has {len(lines)} words; the manifest says {n} vectors x 12",
+                             source=str(wpath))
+    try:
+        vals = decode([t for _, t in lines], pfmt, encoding)
+    except InvalidParameter as e:
+        i = int(str(e.parameter)[len("words["):-1])
+        raise InvalidVectors(f"line {lines[i][0]}: {e}", row=i // 12, field=PORT_FIELDS[i % 12],
+                             source=str(wpath)) from None
+    fpath = base / doc["files"]["parallel"]
+    flags = _one_per_line(fpath, "flag")
+    if len(flags) != 3 * n:
+        raise InvalidVectors(f"has {len(flags)} flags; the manifest says {n} vectors x 3",
+                             source=str(fpath))
+    for lineno, t in flags:
+        if t not in ("0", "1"):
+            raise InvalidVectors(f"line {lineno}: flag {t!r} must be 0 or 1", source=str(fpath))
+    par = np.array([t == "1" for _, t in flags], bool).reshape(-1, 3)
+    return doc, vectors_from_ports(vals.reshape(-1, 12), par).validate(str(wpath))
+
+
+def read_rtl_results(path: str | pathlib.Path, n: int) -> np.ndarray:
+    """An RTL simulation's decisions: one ``0`` (miss) or ``1`` (hit) a line, in vector
+    order; ``#`` and ``//`` start comments; blank lines are skipped.
+
+    Raises:
+        InvalidVectors: naming the file and the line: a line that is not one 0/1, or a
+            count that differs from ``n``.
+    """
+    path = pathlib.Path(path)
+    lines = _one_per_line(path, "decision (0 or 1)")
+    for k, (lineno, t) in enumerate(lines):
+        if t not in ("0", "1"):
+            raise InvalidVectors(f"line {lineno}: {t!r} is not 0 or 1 (one decision a line: "
+                                 "1 hit, 0 miss)", source=str(path))
+        if k == n:
+            raise InvalidVectors(f"line {lineno}: decision {k + 1}, but there are only {n} "
+                                 "vectors", source=str(path))
+    if len(lines) < n:
+        last = f"the last at line {lines[-1][0]}" if lines else "no decision lines"
+        raise InvalidVectors(f"has {len(lines)} decisions ({last}); the vectors have {n}",
+                             source=str(path))
+    return np.array([t == "1" for _, t in lines], bool)
+
+
+# --- scoring an RTL simulation ---------------------------------------------------------------
+#: ``raabb check --rtl-results`` exit codes (0: the RTL agrees with the model everywhere
+#: and nothing is falsely missed)
+EXIT_FALSE_MISS = 1
+EXIT_MISMATCH = 5
+
+
+@dataclasses.dataclass
+class RtlComparison:
+    """An RTL's decisions against the model's and the exact answer, per vector."""
+
+    rtl: np.ndarray
+    model: np.ndarray
+    exact: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.rtl, self.model, self.exact = (np.asarray(a, bool).reshape(-1)
+                                            for a in (self.rtl, self.model, self.exact))
+        if not len(self.rtl) == len(self.model) == len(self.exact):
+            raise InvalidParameter("rtl results", f"{len(self.model)} decisions",
+                                   len(self.rtl))
+
+    @property
+    def false_miss_rows(self) -> np.ndarray:
+        """The RTL misses a box the ray hits (exact HIT, RTL MISS)."""
+        return np.flatnonzero(self.exact & ~self.rtl)
+
+    @property
+    def mismatch_rows(self) -> np.ndarray:
+        """The RTL's decision differs from the model's (false misses included)."""
+        return np.flatnonzero(self.rtl != self.model)
+
+    @property
+    def model_false_miss_rows(self) -> np.ndarray:
+        return np.flatnonzero(self.exact & ~self.model)
+
+    @property
+    def exit_code(self) -> int:
+        """1 if anything is falsely missed (by the RTL or the model), else 5 if the RTL
+        differs from the model, else 0."""
+        if len(self.false_miss_rows) or len(self.model_false_miss_rows):
+            return EXIT_FALSE_MISS
+        return EXIT_MISMATCH if len(self.mismatch_rows) else 0
+
+    def kind(self, i: int) -> str:
+        """What row i is, in words: ``false miss`` (exact HIT, RTL MISS), ``agrees``, or how
+        the RTL differs from the model without falsely missing."""
+        r, m, x = bool(self.rtl[i]), bool(self.model[i]), bool(self.exact[i])
+        if x and not r:
+            return "false miss"
+        if r == m:
+            return "agrees"
+        if r:
+            return "hit where the model falsely misses" if x else "false hit the model has not"
+        return "miss where the model falsely hits"
+
+    def as_dict(self) -> dict:
+        return {"n": len(self.rtl), "agree": int((self.rtl == self.model).sum()),
+                "rtl_hits": int(self.rtl.sum()),
+                "rtl_false_hits": int((self.rtl & ~self.exact).sum()),
+                "false_misses": [int(i) for i in self.false_miss_rows],
+                "mismatches": [int(i) for i in self.mismatch_rows],
+                "exit_code": self.exit_code}
+
+
+def compare(rtl: Any, model: Any, exact: Any) -> RtlComparison:
+    """Score an RTL simulation's decisions against the model's and the exact answer."""
+    return RtlComparison(np.asarray(rtl), np.asarray(model), np.asarray(exact))
+
+
+def row_words(vectors: Vectors, i: int, pfmt: Format, encoding: str) -> str:
+    """Row i's 12 port words and 3 flags, ``x0=... idz=... par=xyz`` (for reports)."""
+    w = encode(port_values(vectors[i]).reshape(-1), pfmt, encoding)
+    flags = "".join("1" if p else "0" for p in vectors.parallel[i])
+    return " ".join(f"{p}={x}" for p, x in zip(PORTS, w)) + f" parallel={flags}"
+
+
+__all__ = ["ENCODINGS", "EXIT_FALSE_MISS", "EXIT_MISMATCH", "FILES", "FLAG_PORTS", "MANIFEST",
+           "N_MAX", "PORTS", "PORT_FIELDS", "PORT_MODES", "PORT_ROUNDINGS", "RtlComparison",
+           "SCHEMA", "TINY_POLICIES", "VectorSet", "build_vector_set", "compare", "decode",
+           "decode_flopoco", "decode_ieee", "encode", "encode_flopoco", "encode_ieee",
+           "hex_digits", "layout", "manifest_dict", "manifest_format", "manifest_path",
+           "manifest_semantics", "port_values", "read_lines", "read_manifest",
+           "read_rtl_results", "read_vector_set", "representable", "round_to_format",
+           "row_words", "vectors_from_ports", "word_bits", "write_vector_set"]
