@@ -519,7 +519,9 @@ def vectors_cmd(mant: str, exp_: str, algorithm: str, workload: str, n_text: str
     if c["exact_changed_hit_to_miss"] or c["exact_changed_miss_to_hit"]:
         click.echo(f"  rounding to the ports changed the exact answer of "
                    f"{c['exact_changed_hit_to_miss']} hits to misses and "
-                   f"{c['exact_changed_miss_to_hit']} misses to hits (source_vectors.txt)")
+                   f"{c['exact_changed_miss_to_hit']} misses to hits (source_vectors.txt); "
+                   f"the model misses {c['source_false_misses']} vectors that hit before "
+                   "rounding (not the RTL's fault: its inputs differ)")
     if c["false_misses"]:
         click.echo(f"  warning: the model itself falsely misses {c['false_misses']} vectors "
                    f"({alg.name} is not safe here; see raabb prove)")

@@ -528,7 +528,9 @@ def build_vector_set(alg: Algorithm, fmt: Format, workload: str, n: int, seed: i
               "false_hits": int((hit & ~exact).sum()), "false_misses": int((exact & ~hit).sum()),
               "source_exact_hits": int(src_exact.sum()),
               "exact_changed_hit_to_miss": int((src_exact & ~exact).sum()),
-              "exact_changed_miss_to_hit": int((~src_exact & exact).sum())}
+              "exact_changed_miss_to_hit": int((~src_exact & exact).sum()),
+              # what a testbench scoring against the unrounded vectors calls false misses
+              "source_false_misses": int((src_exact & ~hit).sum())}
     return VectorSet(fmt, sem, alg.name, encoding, ports, port_rounding, tiny, workload, seed,
                      v, source, index, hit, exact, src_exact, skipped, flushed, counts)
 
@@ -606,7 +608,14 @@ def write_vector_set(vs: VectorSet, out: str | pathlib.Path, *, phase1: bool = F
     produce (x0LOW, x0UP, ...).
     """
     out = pathlib.Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InvalidParameter("--out", "a directory (created if missing)", str(out),
+                               hint=e.strerror or str(e)) from None
+    for name in FILES.values():          # files an earlier set left here would mislead
+        if name != FILES["rtl_results"] and (out / name).is_file():
+            (out / name).unlink()
     n = len(vs.vectors)
     pfmt = vs.port_format
     vals = port_values(vs.vectors)
