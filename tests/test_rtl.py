@@ -1,0 +1,356 @@
+"""RTL testbench files: word encoders, `raabb vectors`, `raabb check --rtl-results`."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from cli.main import main
+from raabb import algorithms
+from raabb import rtl
+from raabb import vectors as V
+from raabb.arith import Round
+from raabb.backends.mpfr import MIn, MpfrArith
+from raabb.errors import InvalidParameter, InvalidVectors
+from raabb.formats import FLOAT16, FLOAT32, FLOAT64, Format, Semantics
+from raabb.reference import exact_hits
+from raabb.run import decide
+
+from tests.conftest import SMALL_FORMATS
+
+E8M7 = Format(8, 7)
+#: (value, E8M7 word, E11M52 word), each worked out by hand from the field layout
+#: exn(2) sign(1) exponent(wE, bias 2^(wE-1)-1) fraction(wF) -- see docs/rtl-vectors.md
+KNOWN_FLOPOCO = [
+    (1.0, "13f80", "13ff0000000000000"),          # 01 0 bias 0
+    (-1.5, "1bfc0", "1bff8000000000000"),         # 01 1 bias, top fraction bit
+    (-0.0, "08000", "08000000000000000"),         # 00 1
+    (0.0, "00000", "00000000000000000"),
+    (float("inf"), "20000", "20000000000000000"),  # 10 0
+    (float("-inf"), "28000", "28000000000000000"),  # 10 1
+    (float("nan"), "30000", "30000000000000000"),   # 11 0
+    (float(E8M7.max_finite), "17f7f", None),      # 01 0 11111110 1111111
+    (float(E8M7.min_normal), "10080", None),      # 01 0 00000001 0000000
+    (float(FLOAT64.max_finite), None, "17fefffffffffffff"),
+    (float(FLOAT64.min_normal), None, "10010000000000000"),
+]
+SIM = ("--mant", "7", "--exp", "8", "--subnormals", "ftz", "--algorithm", "robust")
+
+
+def run(*args: str):
+    return CliRunner().invoke(main, list(args), catch_exceptions=False)
+
+
+def bits(a: np.ndarray) -> np.ndarray:
+    return np.asarray(a, dtype=np.float64).view(np.uint64)
+
+
+def specials(fmt: Format) -> np.ndarray:
+    """±0, ±inf, ±NaN, ±largest finite, ±least normal and (IEEE) ±least subnormal."""
+    v = [0.0, float("inf"), float("nan"), float(fmt.max_finite), float(fmt.min_normal), 1.0]
+    if not fmt.ftz:
+        v.append(float(fmt.min_subnormal))
+    a = np.array(v)
+    return np.concatenate([a, np.copysign(a, -1.0)])
+
+
+def grid_values(fmt: Format, seed: int) -> np.ndarray:
+    """Random values of the format (log-uniform binary64 values rounded to it)."""
+    rng = np.random.default_rng(seed)
+    x = np.exp2(rng.uniform(fmt.emin - fmt.frac_bits - 2, fmt.emax + 1, 400))
+    x *= np.where(rng.random(400) < 0.5, -1.0, 1.0)
+    with np.errstate(over="ignore"):
+        return rtl.round_to_format(x, fmt, Semantics(), "rne")
+
+
+# --- words -------------------------------------------------------------------------------------
+@pytest.mark.parametrize("fmt", SMALL_FORMATS + [FLOAT64], ids=str)
+@pytest.mark.parametrize("encoding", rtl.ENCODINGS)
+def test_round_trip_bit_for_bit(fmt, encoding):
+    """Every value of the format, special values included, decodes to the same bits it was
+    encoded from (NaN keeps its sign)."""
+    x = np.concatenate([specials(fmt), grid_values(fmt, fmt.frac_bits)])
+    if encoding == "flopoco":
+        x = x[rtl.representable(x, fmt, "flopoco")]      # no subnormals in FloPoCo words
+    words = rtl.encode(x, fmt, encoding)
+    assert all(len(w) == rtl.hex_digits(fmt, encoding) for w in words)
+    back = rtl.decode(words, fmt, encoding)
+    nan = np.isnan(x)
+    assert np.array_equal(np.isnan(back), nan)
+    assert np.array_equal(np.signbit(back), np.signbit(x))
+    assert np.array_equal(bits(back[~nan]), bits(x[~nan]))
+
+
+@pytest.mark.parametrize("value, w8, w11", KNOWN_FLOPOCO)
+def test_known_flopoco_words(value, w8, w11):
+    """FloPoCo words of E8M7 and E11M52 are the hand-computed ones, and decode back."""
+    for fmt, want in ((E8M7, w8), (FLOAT64, w11)):
+        if want is None:
+            continue
+        assert rtl.encode_flopoco([value], fmt) == [want]
+        got = rtl.decode_flopoco([want], fmt)[0]
+        assert (np.isnan(got) and np.isnan(value)) or bits(got) == bits(value)
+
+
+@pytest.mark.parametrize("fmt, dtype, udtype", [(FLOAT16, np.float16, np.uint16),
+                                                (FLOAT32, np.float32, np.uint32),
+                                                (FLOAT64, np.float64, np.uint64)], ids=str)
+def test_ieee_words_are_numpys_bit_patterns(fmt, dtype, udtype):
+    """IEEE words of binary16/32/64 equal numpy's own bit patterns (an independent oracle),
+    subnormals included."""
+    x = np.concatenate([specials(fmt), grid_values(fmt, 3)])
+    x = x[~np.isnan(x)]                                   # NaN payloads are ours to choose
+    want = [format(int(b), f"0{rtl.hex_digits(fmt, 'ieee-hex')}x")
+            for b in x.astype(dtype).view(udtype)]
+    assert rtl.encode_ieee(x, fmt) == want
+
+
+@pytest.mark.parametrize("fmt", [E8M7, FLOAT64, Format(5, 3, "ftz")], ids=str)
+def test_flopoco_normal_word_is_01_then_the_ieee_pattern(fmt):
+    """For a normal value the FloPoCo word is exception bits 01 above the IEEE pattern."""
+    x = grid_values(fmt, 5)
+    x = x[rtl.representable(x, fmt, "flopoco") & np.isfinite(x) & (x != 0)]
+    top = 1 << (1 + fmt.exp_bits + fmt.frac_bits)
+    for f, i in zip(rtl.encode_flopoco(x, fmt), rtl.encode_ieee(x, fmt)):
+        assert int(f, 16) == top | int(i, 16)
+
+
+def test_encoders_refuse_values_not_in_the_format():
+    """A value needing rounding, a FloPoCo subnormal and an FTZ subnormal are refused,
+    naming the index."""
+    with pytest.raises(InvalidParameter, match=r"values\[1\]"):
+        rtl.encode_flopoco([1.0, 1 / 3], E8M7)
+    with pytest.raises(InvalidParameter, match=r"values\[0\].*no subnormals"):
+        rtl.encode_flopoco([float(E8M7.min_subnormal)], E8M7)
+    with pytest.raises(InvalidParameter, match=r"values\[2\]"):
+        rtl.encode_ieee([0.0, 1.0, float(E8M7.min_subnormal)], Format(8, 7, "ftz"))
+    with pytest.raises(InvalidParameter, match=r"values\[0\]"):
+        rtl.encode_ieee([2.0**200], E8M7)                 # beyond the exponent range
+
+
+def test_decoders_refuse_bad_words():
+    """Too wide, non-hex and FloPoCo's extra-binade words are refused, naming the index."""
+    with pytest.raises(InvalidParameter, match=r"words\[0\]"):
+        rtl.decode_flopoco(["40000"], E8M7)               # 19 bits in an 18-bit word
+    with pytest.raises(InvalidParameter, match=r"words\[1\]"):
+        rtl.decode_ieee(["3f80", "zz"], E8M7)
+    with pytest.raises(InvalidParameter, match=r"words\[0\].*extra binades"):
+        rtl.decode_flopoco(["10000"], E8M7)               # exn 01, exponent field 0
+    with pytest.raises(InvalidParameter, match=r"words\[0\]"):
+        rtl.decode_flopoco(["17fff"], E8M7)               # exponent field 255
+    with pytest.raises(InvalidParameter, match=r"words\[0\]"):
+        rtl.decode_ieee(["0001"], Format(8, 7, "ftz"))    # a subnormal pattern under FTZ
+
+
+# --- ports and rounding -----------------------------------------------------------------------
+def test_port_order_is_the_papers():
+    """Ports are x0 origin, x1 box min, x2 box max, id inverse direction, and invert."""
+    v = V.generate("hard", 50, 1)
+    p = rtl.port_values(v)
+    assert np.array_equal(p[:, 0:3], v.origin) and np.array_equal(p[:, 3:6], v.box_min)
+    assert np.array_equal(p[:, 6:9], v.box_max) and np.array_equal(p[:, 9:12], v.inv_dir)
+    assert rtl.vectors_from_ports(p, v.parallel).equals(v)
+    assert rtl.PORTS[3] == "x1" and rtl.PORT_FIELDS[3] == "box_min.x"
+
+
+@pytest.mark.parametrize("fmt", [E8M7, Format(5, 3, "ftz"), Format(11, 1, "ftz")], ids=str)
+@pytest.mark.parametrize("rounding", rtl.PORT_ROUNDINGS)
+def test_round_to_format_is_the_mpfr_converter(fmt, rounding):
+    """Port rounding equals the gmpy2 model's convert bit for bit; rtz picks RTN for a
+    clear sign bit and RTP for a set one."""
+    x = rtl.port_values(V.generate("hard", 40, 2)).reshape(-1)
+    with np.errstate(all="ignore"):
+        got = rtl.round_to_format(x, fmt, Semantics(), rounding)
+    ar = MpfrArith(fmt)
+    rnd = {"rne": Round.NEAREST, "rtn": Round.DOWN, "rtp": Round.UP}
+    for xi, gi in zip(x, got):
+        r = rnd.get(rounding) or (Round.UP if np.signbit(xi) else Round.DOWN)
+        want = float(ar.convert(MIn(xi), rnd=r).v)
+        assert bits(gi) == bits(want) or (np.isnan(gi) and np.isnan(want))
+
+
+# --- raabb vectors ---------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def wide_set(tmp_path_factory):
+    """A FloPoCo wide-port set of the hard workload (flushing the binary64 subnormals)."""
+    out = tmp_path_factory.mktemp("wide")
+    r = run("vectors", *SIM, "--workload", "hard", "--n", "400", "--seed", "3",
+            "--tiny", "flush", "--phase1", "--out", str(out))
+    assert r.exit_code == 0, r.output
+    return out
+
+
+def expected_columns(path: pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
+    rows = [toks for _, toks in rtl.read_lines(path)]
+    a = np.array([[t == "1" for t in r] for r in rows])
+    return a[:, 0], a[:, 1]
+
+
+def test_vectors_files_parse_back_to_the_models_decisions(wide_set):
+    """Decoded inputs.hex/parallel.hex give the expected.txt columns when run through
+    raabb.run.decide and the exact reference."""
+    doc, vec = rtl.read_vector_set(wide_set)
+    model, exact = expected_columns(wide_set / "expected.txt")
+    alg = algorithms.get("robust")
+    assert len(vec) == doc["counts"]["n"] == 400 == len(model)
+    assert np.array_equal(decide(alg, Format(8, 7, "ftz"), vec, Semantics()), model)
+    assert np.array_equal(exact_hits(vec), exact)
+    assert V.load(wide_set / "vectors.txt").equals(vec)
+    lines = (wide_set / "inputs.hex").read_text().splitlines()
+    assert lines[0].startswith("//") and sum(not ln.startswith("//") for ln in lines) == 12 * 400
+
+
+def test_wide_ports_carry_the_workload_unrounded(wide_set):
+    """Wide port words are the workload's binary64 vectors, except flushed subnormals,
+    which are zeros of their sign."""
+    doc, vec = rtl.read_vector_set(wide_set)
+    src = V.load(wide_set / "source_vectors.txt")
+    p, s = rtl.port_values(vec), rtl.port_values(src)
+    tiny = (s != 0) & (np.abs(s) < float(FLOAT64.min_normal))
+    assert doc["flushed_values"] == int(tiny.sum()) > 0
+    assert np.array_equal(bits(p[~tiny]), bits(s[~tiny]))
+    assert np.array_equal(bits(p[tiny]), bits(np.copysign(0.0, s[tiny])))
+    idx = np.array([int(line.split("@")[1].split()[0]) for line in
+                    (wide_set / "expected.txt").read_text().splitlines()
+                    if not line.startswith("//")])
+    assert V.stream("hard", 3, 0, int(idx[-1]) + 1)[idx].equals(src)
+
+
+def test_phase1_words_are_the_models_conversions(wide_set):
+    """phase1_low/up.hex hold each input rounded down/up by the gmpy2 converter."""
+    _, vec = rtl.read_vector_set(wide_set)
+    fmt = Format(8, 7, "ftz")
+    ar = MpfrArith(fmt)
+    x = rtl.port_values(vec[:30]).reshape(-1)
+    for name, rnd in (("phase1_low.hex", Round.DOWN), ("phase1_up.hex", Round.UP)):
+        words = [toks[0] for _, toks in rtl.read_lines(wide_set / name)][: len(x)]
+        got = rtl.decode_flopoco(words, fmt)
+        want = np.array([float(ar.convert(MIn(v), rnd=rnd).v) for v in x])
+        assert np.array_equal(bits(got), bits(want))
+
+
+def test_narrow_ports_round_once_and_decide_the_rounded_vector(tmp_path):
+    """Narrow rtz words are the inputs truncated to the format; the expected decisions are
+    the model's on the truncated vector, and the source's exact answer is kept apart."""
+    r = run("vectors", "--mant", "1", "--exp", "11", "--subnormals", "ftz", "--algorithm",
+            "interval", "--workload", "uniform", "--n", "2000", "--ports", "narrow",
+            "--port-rounding", "rtz", "--json", "--out", str(tmp_path))
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["ports"]["word_bits"] == 15 and doc["ports"]["rounding"] == "rtz"
+    _, vec = rtl.read_vector_set(tmp_path)
+    src = V.load(tmp_path / "source_vectors.txt")
+    fmt = Format(11, 1, "ftz")
+    want = rtl.round_to_format(rtl.port_values(src), fmt, Semantics(), "rtz")
+    assert np.array_equal(bits(rtl.port_values(vec)), bits(want))
+    assert np.all(np.abs(rtl.port_values(vec)) <= np.abs(rtl.port_values(src)))
+    model, exact = expected_columns(tmp_path / "expected.txt")
+    assert np.array_equal(decide(algorithms.get("interval"), fmt, vec), model)
+    c = doc["counts"]
+    assert c["false_misses"] == 0
+    assert c["source_false_misses"] == int((exact_hits(src) & ~model).sum())
+
+
+def test_tiny_error_names_the_row_and_port(tmp_path):
+    """FloPoCo wide ports refuse a binary64 subnormal input in one line naming the row,
+    the port and the value; exit 2."""
+    r = run("vectors", *SIM, "--workload", "hard", "--n", "50", "--out", str(tmp_path))
+    assert r.exit_code == 2
+    assert r.output.count("\n") == 1 and "row 10, port x0 (origin.x)" in r.output
+    assert "--tiny flush" in r.output
+
+
+# --- raabb check --rtl-results -----------------------------------------------------------------
+def write_results(path: pathlib.Path, values) -> pathlib.Path:
+    path.write_text("# rtl decisions\n" + "\n".join(str(int(v)) for v in values) + "\n\n")
+    return path
+
+
+def test_rtl_results_that_match_exit_0(wide_set, tmp_path):
+    """A results list equal to the model's decisions passes, with exit 0."""
+    model, _ = expected_columns(wide_set / "expected.txt")
+    f = write_results(tmp_path / "hit_miss.txt", model)
+    r = run("check", str(wide_set), "--rtl-results", str(f), *SIM)
+    assert r.exit_code == 0, r.output
+    assert "400 decisions, 400 agree" in r.output and "RTL PASS" in r.output
+
+
+def test_rtl_flipped_decision_is_a_mismatch(wide_set, tmp_path):
+    """An extra false hit is reported as a mismatch with its words and vector; exit 5."""
+    model, exact = expected_columns(wide_set / "expected.txt")
+    i = int(np.flatnonzero(~model & ~exact)[0])
+    rtl_hit = model.copy()
+    rtl_hit[i] = True
+    r = run("check", str(wide_set), "--rtl-results",
+            str(write_results(tmp_path / "r.txt", rtl_hit)), *SIM)
+    assert r.exit_code == rtl.EXIT_MISMATCH == 5
+    assert "MISMATCHES with the model (not false misses): 1" in r.output
+    assert f"  {i}: rtl 1, model 0, exact 0: false hit the model has not" in r.output
+    assert "words  x0=" in r.output and "FALSE MISSES" not in r.output
+
+
+def test_rtl_false_miss_is_reported_as_such(wide_set, tmp_path):
+    """A miss on an exact hit is reported as an RTL false miss (JSON too); exit 1."""
+    model, exact = expected_columns(wide_set / "expected.txt")
+    i = int(np.flatnonzero(exact)[0])
+    rtl_hit = model.copy()
+    rtl_hit[i] = False
+    f = write_results(tmp_path / "r.txt", rtl_hit)
+    r = run("check", str(wide_set), "--rtl-results", str(f), *SIM)
+    assert r.exit_code == rtl.EXIT_FALSE_MISS == 1
+    assert "RTL FALSE MISSES: 1" in r.output and f"  {i}: rtl 0, model 1, exact 1: false miss" \
+        in r.output
+    doc = json.loads(run("check", str(wide_set), "--rtl-results", str(f), *SIM, "--json").stdout)
+    assert doc["rtl"]["false_misses"] == [i] and doc["rtl"]["rows"][0]["kind"] == "false miss"
+    assert set(doc["rtl"]["rows"][0]["words"]) == set(rtl.PORTS)
+
+
+@pytest.mark.parametrize("body, where", [
+    ("1\n0\nx\n", "line 3: 'x' is not 0 or 1"),
+    ("1\n1 0\n", "line 2 has 2 fields"),
+    ("0\n" * 401, "line 401: decision 401, but there are only 400 vectors"),
+    ("# a\n" + "1\n" * 399, "has 399 decisions (the last at line 400); the vectors have 400"),
+])
+def test_bad_rtl_results_are_one_line_errors(wide_set, tmp_path, body, where):
+    """A non-0/1 line or a wrong count is a one-line error naming the line; exit 2."""
+    f = tmp_path / "r.txt"
+    f.write_text(body)
+    r = run("check", str(wide_set), "--rtl-results", str(f), *SIM)
+    assert r.exit_code == 2 and r.output.count("\n") == 1
+    assert where in r.output and str(f) in r.output
+
+
+def test_check_refuses_options_the_set_was_not_written_for(wide_set):
+    """Checking a vector set at another format or algorithm is a one-line error; exit 2."""
+    r = run("check", str(wide_set), "--mant", "7", "--exp", "8", "--algorithm", "robust")
+    assert r.exit_code == 2 and "--subnormals must be 'ftz'" in r.output
+
+
+def test_corrupt_word_file_names_the_line(wide_set, tmp_path):
+    """A vector set whose inputs.hex has a bad word fails naming the file, line and port."""
+    import shutil
+
+    d = tmp_path / "set"
+    shutil.copytree(wide_set, d)
+    lines = (d / "inputs.hex").read_text().splitlines()
+    k = next(j for j, ln in enumerate(lines) if not ln.startswith("//"))
+    lines[k + 3] = "zz"
+    (d / "inputs.hex").write_text("\n".join(lines) + "\n")
+    with pytest.raises(InvalidVectors, match=rf"inputs.hex, row 0, field box_min.x: line {k + 4}"):
+        rtl.read_vector_set(d)
+
+
+def test_comparison_kinds():
+    """Each disagreement between RTL, model and exact answer gets its name and exit code."""
+    c = rtl.compare([0, 1, 0, 1, 1], [1, 0, 1, 0, 1], [1, 0, 0, 1, 1])
+    assert [c.kind(i) for i in range(5)] == [
+        "false miss", "false hit the model has not", "miss where the model falsely hits",
+        "hit where the model falsely misses", "agrees"]
+    assert list(c.false_miss_rows) == [0] and list(c.mismatch_rows) == [0, 1, 2, 3]
+    assert c.exit_code == 1
+    assert rtl.compare([1, 0], [0, 0], [0, 0]).exit_code == 5
+    assert rtl.compare([1, 0], [1, 0], [1, 0]).exit_code == 0
