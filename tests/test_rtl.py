@@ -354,3 +354,41 @@ def test_comparison_kinds():
     assert c.exit_code == 1
     assert rtl.compare([1, 0], [0, 0], [0, 0]).exit_code == 5
     assert rtl.compare([1, 0], [1, 0], [1, 0]).exit_code == 0
+
+
+# --- examples/hardware-ci ----------------------------------------------------------------------
+EXAMPLE = pathlib.Path(__file__).resolve().parent.parent / "examples" / "hardware-ci"
+
+
+def test_grpcurl_request_is_a_prove_request():
+    """The example's grpcurl body parses as raabb.v1.ProveRequest (field and enum names)."""
+    from google.protobuf import json_format
+
+    from cli.rpc.raabb.v1 import raabb_pb2 as pb
+
+    req = json_format.Parse((EXAMPLE / "prove-request.json").read_text(), pb.ProveRequest())
+    assert req.format.exp_bits == 8 and req.format.subnormals == pb.SUBNORMALS_FTZ
+    assert req.algorithm.name == "robust"
+
+
+def test_hardware_ci_example_runs_end_to_end(tmp_path):
+    """run.sh serves, proves, writes vectors, simulates, checks remotely and locally, sees
+    an injected fault fail the gate, and stops the server, within a bounded time."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, BUILD=str(tmp_path / "build"), N="300",
+               XDG_CACHE_HOME=str(tmp_path / "cache"),        # a proof from scratch
+               PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ["PATH"])
+    p = subprocess.run(["bash", str(EXAMPLE / "run.sh")], env=env, capture_output=True,
+                       text=True, timeout=240)
+    assert p.returncode == 0, p.stdout + p.stderr
+    out = p.stdout
+    assert "verdict: proved" in out and "verdict: proved cached: True" in out
+    assert "scoreboard: 300 vectors, 300 agree with raabb" in out
+    assert "server check: robust at E8M7-ftz, 300 vectors: 300 agree" in out
+    assert "RTL PASS" in out and "faulty DUT: scoreboard exit 1, raabb check exit 1" in out
+    assert out.rstrip().endswith("hardware-ci example: OK")
+    doc = json.loads((tmp_path / "build" / "prove.json").read_text())
+    assert doc["schema"] == "raabb.prove/1" and doc["verdict"] == "proved"

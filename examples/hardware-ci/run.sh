@@ -23,6 +23,16 @@ echo "== prove: the job goes on only if the verdict is proved"
 "${py[@]}" prove --server "$addr" "${fmt[@]}" > "$build/prove.json"
 python -c 'import json, sys; d = json.load(open(sys.argv[1])); print("verdict:", d["verdict"], "in", d["seconds"], "s"); sys.exit(d["verdict"] != "proved")' "$build/prove.json"
 
+echo "== the same Prove as README.md's Python one-liner (answered from the proof cache now)"
+python -c "import json, sys; from cli.client import Client; from raabb.formats import Format; v = Client('$addr').prove('${ALG:-robust}', Format(${EXP:-8}, ${MANT:-7}, 'ftz')); print(json.dumps(v.as_dict(), indent=2)); sys.exit(v.exit_code)" > "$build/prove-oneliner.json"
+python -c 'import json, sys; d = json.load(open(sys.argv[1])); print("verdict:", d["verdict"], "cached:", d["cached"])' "$build/prove-oneliner.json"
+if command -v grpcurl > /dev/null; then
+  echo "== and with grpcurl (server reflection)"
+  grpcurl -plaintext -d @ "$addr" raabb.v1.Verifier/Prove < "$here/prove-request.json" | head -n 3
+else
+  echo "(grpcurl not installed: its Prove command is in README.md)"
+fi
+
 echo "== vectors"
 raabb vectors "${fmt[@]}" --workload hard --n "${N:-2000}" --tiny flush --out "$build/vectors"
 
