@@ -737,10 +737,18 @@ def read_vector_set(path: str | pathlib.Path) -> tuple[dict, Vectors]:
     """
     doc = read_manifest(path)
     base = manifest_path(path).parent  # type: ignore[union-attr]
-    pfmt = manifest_format(doc, "ports")
-    encoding = doc["encoding"]
-    n = int(doc["counts"]["n"])
-    wpath = base / doc["files"]["inputs"]
+    try:
+        pfmt = manifest_format(doc, "ports")
+        manifest_format(doc), manifest_semantics(doc)
+        encoding = str(doc["encoding"])
+        n = int(doc["counts"]["n"])
+        wpath = base / doc["files"]["inputs"]
+        fpath = base / doc["files"]["parallel"]
+        str(doc["algorithm"])
+    except (KeyError, TypeError, ValueError) as e:   # InvalidParameter is a ValueError
+        raise InvalidVectors(f"malformed manifest ({type(e).__name__}: {e})",
+                             source=str(manifest_path(path))) from None
+    _check_encoding(encoding)
     lines = _one_per_line(wpath, "word")
     if len(lines) != 12 * n:
         raise InvalidVectors(f"has {len(lines)} words; the manifest says {n} vectors x 12",
@@ -751,7 +759,6 @@ def read_vector_set(path: str | pathlib.Path) -> tuple[dict, Vectors]:
         i = int(str(e.parameter)[len("words["):-1])
         raise InvalidVectors(f"line {lines[i][0]}: {e}", row=i // 12, field=PORT_FIELDS[i % 12],
                              source=str(wpath)) from None
-    fpath = base / doc["files"]["parallel"]
     flags = _one_per_line(fpath, "flag")
     if len(flags) != 3 * n:
         raise InvalidVectors(f"has {len(flags)} flags; the manifest says {n} vectors x 3",

@@ -392,3 +392,23 @@ def test_hardware_ci_example_runs_end_to_end(tmp_path):
     assert out.rstrip().endswith("hardware-ci example: OK")
     doc = json.loads((tmp_path / "build" / "prove.json").read_text())
     assert doc["schema"] == "raabb.prove/1" and doc["verdict"] == "proved"
+
+
+def test_rtl_module_doctests():
+    """The examples in raabb.rtl's docstrings hold."""
+    import doctest
+
+    assert doctest.testmod(rtl).failed == 0
+
+
+def test_malformed_manifest_is_one_line_error(wide_set, tmp_path):
+    """A manifest missing a key is a one-line error naming it; exit 2."""
+    import shutil
+
+    d = tmp_path / "set"
+    shutil.copytree(wide_set, d)
+    doc = json.loads((d / "manifest.json").read_text())
+    del doc["counts"]
+    (d / "manifest.json").write_text(json.dumps(doc))
+    r = run("check", str(d), *SIM)
+    assert r.exit_code == 2 and r.output.count("\n") == 1 and "malformed manifest" in r.output
