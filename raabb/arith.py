@@ -186,6 +186,10 @@ class Arith(abc.ABC):
     def flag(self, p: Any) -> Any:
         """Wrap a raw boolean input (a parallel flag) as a backend boolean."""
 
+    def note(self, text: str) -> None:
+        """A marker for traces (the gmpy2 model records it; other backends ignore it).
+        Not arithmetic: it never affects a value."""
+
     # --- sugar, defined once -----------------------------------------------------------
     def gt(self, a: Any, b: Any) -> Any:
         return self.lt(b, a)
@@ -385,7 +389,12 @@ class Algorithm:
     def slabs(self, ar: Arith, ray: Ray, box: Box) -> list[Slab]:
         if self.axis is None:
             raise TypeError(f"{self.name} is a whole-test function; it has no slabs")
-        return [self.axis(ar, a) for a in axes(ray, box)]
+        out = []
+        for name, a in zip("xyz", axes(ray, box)):
+            ar.note(f"axis {name}")
+            out.append(self.axis(ar, a))
+        ar.note("combine")
+        return out
 
     def intersects(self, ar: Arith, ray: Ray, box: Box) -> Any:
         """The test's decision as a backend boolean (HIT = true)."""

@@ -133,6 +133,10 @@ class MpfrArith(Arith):
                                              for a in args) + " -> " + _fmt(out)))
         return out
 
+    def note(self, text: str) -> None:
+        if self.trace is not None:
+            self.trace.append(("--", text))
+
     # --- inputs -------------------------------------------------------------------------
     def input(self, x: float) -> MIn:
         return MIn(x)
