@@ -38,14 +38,22 @@ from raabb.errors import InvalidParameter
 from raabb.formats import E_RANGE, M_RANGE, SUBNORMALS, Format
 
 from cli.common import (exp_list, formats_from, handle_errors, mant_list, semantics_from,
-                        semantics_options)
+                        semantics_options, server_option)
 
 
 @click.command("algorithms")
-def algorithms_cmd() -> None:
-    """List the built-in algorithms."""
-    for name, alg in algorithms.BUILTINS.items():
-        click.echo(f"{name:22s} {alg.summary}")
+@server_option
+@handle_errors
+def algorithms_cmd(server: str | None) -> None:
+    """List the built-in algorithms (or a server's, with --server)."""
+    if server:
+        from cli.client import Client
+        with Client(server) as c:
+            items = c.list_algorithms()
+    else:
+        items = {name: alg.summary for name, alg in algorithms.BUILTINS.items()}
+    for name, summary in items.items():
+        click.echo(f"{name:22s} {summary}")
 
 
 # --- parsing helpers ---------------------------------------------------------------------------
@@ -198,11 +206,12 @@ def plot_sweep(rows: list[dict], path: str) -> None:
 @click.option("--no-skip", is_flag=True,
               help="Emulate every vector at every width (no bound-based skipping; same numbers).")
 @click.option("--chunk", "chunk_text", default=None, hidden=True)
+@server_option
 @handle_errors
 def sweep_cmd(mant: str, exp_: str, algorithm: str, workload: str, n_text: str, seed_text: str,
               subnormals: str, jobs_text: str, as_json: bool, as_csv: bool, plot: str | None,
               save_false_misses: str | None, no_skip: bool, chunk_text: str | None,
-              **kw: Any) -> None:
+              server: str | None, **kw: Any) -> None:
     """False hits and false misses per format and algorithm over a seeded workload.
 
     The exact reference (rationals on the binary64 inputs) decides each vector once;
@@ -236,8 +245,14 @@ def sweep_cmd(mant: str, exp_: str, algorithm: str, workload: str, n_text: str, 
             bar.update(done - bar.n)
 
     try:
-        res = sweep_mod.run_sweep(fmts, algs, workload, n, seed, sem, jobs=jobs, chunk=chunk,
-                                  skip=not no_skip, on_progress=progress)
+        if server:
+            from cli.client import Client
+            with Client(server) as c:
+                res = c.sweep(fmts, algs, workload, n, seed, sem, jobs=jobs, chunk=chunk,
+                              skip=not no_skip, on_progress=progress)
+        else:
+            res = sweep_mod.run_sweep(fmts, algs, workload, n, seed, sem, jobs=jobs,
+                                      chunk=chunk, skip=not no_skip, on_progress=progress)
     finally:
         if bar is not None:
             bar.close()
@@ -291,9 +306,11 @@ PRINT_CAP = 50
               help="An RTL simulation's decisions to score: one 0/1 a line in vector order "
                    "(# and // comments), or a `raabb vectors` directory holding hit_miss.txt. "
                    "Exit 1 on a false miss, 5 on a mismatch with the model.")
+@server_option
 @handle_errors
 def check_cmd(vectors: str, mant: str, exp_: str, algorithm: str, subnormals: str,
-              as_json: bool, results: str | None, rtl_results: str | None, **kw: Any) -> None:
+              as_json: bool, results: str | None, rtl_results: str | None,
+              server: str | None, **kw: Any) -> None:
     """Run one format's test on a vector file (.npz or hex text; see raabb/vectors.py).
 
     Prints the counts of a sweep row and every false miss (row index and the vector in
@@ -317,7 +334,12 @@ def check_cmd(vectors: str, mant: str, exp_: str, algorithm: str, subnormals: st
         _match_manifest(manifest, vectors, fmt, alg.name, sem)
     else:
         vec = vectors_mod.load(vectors)
-    res = sweep_mod.check_vectors(alg, fmt, vec, sem)
+    if server:  # the file is read and validated here; the server decides
+        from cli.client import Client
+        with Client(server) as c:
+            res = c.check(alg, fmt, vec, sem)
+    else:
+        res = sweep_mod.check_vectors(alg, fmt, vec, sem)
     if results:
         with open(results, "wb") as fh:
             np.savez(fh, exact=res.exact, hit=res.hit)
