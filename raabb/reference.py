@@ -31,6 +31,8 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
+from raabb.eft import two_prod  # also imported from here by raabb.vectors
+
 if TYPE_CHECKING:
     from raabb.vectors import Vectors
 
@@ -154,23 +156,9 @@ GAP_REL = 4 * REL_ERR
 GAP_ABS = 8 * ABS_ERR
 #: t-values at least this large go to the exact path (the gap could overflow)
 T_LIMIT = 2.0**1020
-_SPLIT = 134217729.0  # 2^27 + 1, Veltkamp's splitter for binary64
 
 
 # --- error-free transformations (binary64, numpy) -------------------------------------------
-def two_prod(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """p = fl(x*y) and e with x*y = p + e exactly (Dekker), valid where
-    :func:`two_prod_valid` holds."""
-    p = x * y
-    c = _SPLIT * x
-    xh = c - (c - x)
-    xl = x - xh
-    c = _SPLIT * y
-    yh = c - (c - y)
-    yl = y - yh
-    return p, ((xh * yh - p) + xh * yl + xl * yh) + xl * yl
-
-
 def two_prod_valid(x: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Where Dekker's product is exact: no overflow in the split, no underflow of e."""
     return (np.abs(x) < 2.0**995) & (np.abs(y) < 2.0**995) & (np.abs(p) >= 2.0**-960)

@@ -58,6 +58,7 @@ from typing import Any
 
 import numpy as np
 
+from raabb.eft import two_prod, two_sum
 from raabb.arith import Arith, Round, StrictValue
 from raabb.errors import InvalidParameter
 from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
@@ -401,12 +402,7 @@ def _general_convert(g: _Grid, x: np.ndarray, rnd: Round, fd: bool) -> np.ndarra
     return out
 
 
-def _two_sum(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """s = fl(a - b) and e with a - b = s + e exactly (Knuth), barring overflow."""
-    s = a - b
-    z = s - a
-    e = (a - (s - z)) - (b + z)
-    return s, e
+_two_sum = two_sum    # s = fl(a - b), e exact (Knuth), barring overflow
 
 
 def _general_sub(g: _Grid, a: np.ndarray, b: np.ndarray, rnd: Round, fd: bool) -> np.ndarray:
@@ -441,20 +437,8 @@ def _general_sub(g: _Grid, a: np.ndarray, b: np.ndarray, rnd: Round, fd: bool) -
     return out
 
 
-_SPLIT = F64(2.0 ** 27 + 1)                  # Veltkamp's constant for binary64
-
-
-def _two_prod_mant(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """p = fl(x*y), e exact (Dekker), for x, y in [0.5, 1): nothing over- or underflows."""
-    p = x * y
-    c = _SPLIT * x
-    xh = c - (c - x)
-    xl = x - xh
-    c = _SPLIT * y
-    yh = c - (c - y)
-    yl = y - yh
-    e = ((xh * yh - p) + xh * yl + xl * yh) + xl * yl
-    return p, e
+# p = fl(x*y), e exact (Dekker), for mantissas x, y in [0.5, 1): nothing over- or underflows
+_two_prod_mant = two_prod
 
 
 def _general_mul(g: _Grid, a: np.ndarray, b: np.ndarray, rnd: Round, fd: bool,

@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from raabb.eft import two_prod
+
 from raabb.arith import Round
 from raabb.backends.numpy import NIn, NumpyArith, NVal
 from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
@@ -39,7 +41,6 @@ from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
 I64 = np.int64
 F64 = np.float64
 SIGN = I64(-(1 << 63))
-_SPLIT = F64(2.0**27 + 1)                    # Veltkamp's splitter for binary64
 UP, DOWN, NEAREST = Round.UP, Round.DOWN, Round.NEAREST
 
 
@@ -143,14 +144,8 @@ class RangeArith(NumpyArith):
 
 
 def _dekker_error(x: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """e = x*y - p exactly (Dekker's TwoProduct with Veltkamp's split), in its domain."""
-    c = _SPLIT * x
-    xh = c - (c - x)
-    xl = x - xh
-    c = _SPLIT * y
-    yh = c - (c - y)
-    yl = y - yh
-    return ((xh * yh - p) + xh * yl + xl * yh) + xl * yl
+    """e = x*y - p exactly (raabb.eft.two_prod's error; p is fl(x*y)), in its domain."""
+    return two_prod(x, y)[1]
 
 
 def arith_for(fast: bool, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS) -> Any:
