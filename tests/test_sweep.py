@@ -216,6 +216,8 @@ def _events(alg, fmt: Format, sem: Semantics, v: V.Vectors, i: int) -> set[str]:
     assert hit is False
     events = set()
     for op, text in trace:
+        if op == "--":  # an axis/combine marker, not an operation
+            continue
         args, _, out = text.rpartition(" -> ")
         res = float(out.split()[0])
         ins = [float(a.split()[0]) for a in args.split(", ")]

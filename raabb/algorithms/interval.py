@@ -19,15 +19,21 @@ One definition, :func:`interval_axis`, parametrised by ``variant``:
        harmless only if the min/max units ignore NaN. With ``>=`` that case multiplies by
        the finite idLOW instead (proofs/ L6): no NaN on an axis the ray can hit.
        Removes the counterexamples in ``tests/cases.py`` named ``nan-propagate-*``.
-    2. *Directed flush*: a zero result of a directed operation (a converter, a
-       subtraction or a multiplication) whose sign says it may have been flushed from a
-       tiny value on the unsafe side is replaced by the least normal of that sign
-       (RTP: +0 -> +2^emin; RTN: -0 -> -2^emin). Under flush-to-zero this restores
-       RTP(x) >= x and RTN(x) <= x (proofs/ F1); with IEEE subnormals it only widens exact
-       zeros by one least-normal. Removes ``ftz-*`` counterexamples (a tiny reciprocal
-       flushed to +0 takes the wrong branch, and t_max = 0 fails the strict t_max > 0).
+    2. *Directed flush*, only where the datapath flushes to zero (an elaboration-time
+       choice, like a generate parameter of the RTL: it depends on ``fmt`` and ``sem``,
+       never on a value): a zero result of a directed operation whose sign says it may
+       have been flushed from a tiny value on the unsafe side is replaced by the least
+       normal of that sign (RTP: +0 -> +2^emin; RTN: -0 -> -2^emin). This restores
+       RTP(x) >= x and RTN(x) <= x under plain flush-to-zero (proofs/ F1). Converters get
+       it when ``sem.ftz_convert == "zero"``, subtractors and multipliers when
+       ``sem.ftz_ops == "zero"``; with IEEE subnormals or directed flush it is not needed
+       and not built (it would only widen exact zeros: measured +10..18 % false hits at
+       E8, M = 1..10 on ``uniform``, from origins in the same rounding cell as a face).
+       Removes ``ftz-*`` counterexamples (a tiny reciprocal flushed to +0 takes the wrong
+       branch, and t_max = 0 fails the strict t_max > 0).
 ``ge`` / ``nudge``
-    Each change of ``robust`` alone, so the estimator can price them separately.
+    Each change of ``robust`` alone, so the estimator can price them separately
+    (``nudge`` applies the directed flush everywhere, whatever the semantics).
 """
 
 from __future__ import annotations
@@ -61,19 +67,22 @@ def interval_axis(ar: Arith, a: AxisInput, *, variant: str = "authors") -> Slab:
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}; got {variant!r}")
     non_strict = variant in ("robust", "ge")
-    nudge = variant in ("robust", "nudge")
+    # robust builds the directed flush only where the datapath flushes to zero
+    plain_flush = ar.fmt.ftz and variant == "robust"
+    nudge_cvt = variant == "nudge" or (plain_flush and ar.sem.ftz_convert == "zero")
+    nudge_ops = variant == "nudge" or (plain_flush and ar.sem.ftz_ops == "zero")
 
     def cvt(x, rnd):
         v = ar.convert(x, rnd=rnd)
-        return _directed_flush(ar, v, rnd) if nudge else v
+        return _directed_flush(ar, v, rnd) if nudge_cvt else v
 
     def sub(x, y, rnd):
         v = ar.sub(x, y, rnd=rnd)
-        return _directed_flush(ar, v, rnd) if nudge else v
+        return _directed_flush(ar, v, rnd) if nudge_ops else v
 
     def mul(x, y, rnd):
         v = ar.mul(x, y, rnd=rnd)
-        return _directed_flush(ar, v, rnd) if nudge else v
+        return _directed_flush(ar, v, rnd) if nudge_ops else v
 
     # Phase 1: every input becomes an interval [RTN, RTP] (L1). The box needs only its
     # outer bounds: x1LOW <= x1 and x2UP >= x2. A binary64 input beyond Omega gives
