@@ -44,21 +44,26 @@ D, U = Round.DOWN, Round.UP
 VARIANTS = ("authors", "printed", "robust", "ge", "nudge")
 
 
-def _directed_flush(ar: Arith, v, rnd: Round):
+def _directed_flush(ar: Arith, v, rnd: Round, exact_zero=None):
     """Change 2 of ``robust``: a zero that may stand for a tiny value on the unsafe side
     becomes the least normal of that side.
 
     RTP must not return less than the exact value. A +0 from RTP is an exact zero or a
     flushed tiny positive, so it becomes +2^emin (>= either). A -0 from RTP comes from a
-    negative value and is already >= it. Mirror image for RTN and -0. Exact zeros are
-    widened too (IEEE §6.3 gives -0 for an exact-zero difference under RTN): sound, at the
-    cost of a few false hits that the estimator measures.
+    negative value and is already >= it. Mirror image for RTN and -0. ``exact_zero``
+    (equal operands of a subtraction, a zero factor of a product) marks zeros that are
+    exact and keeps them; a converter's zero cannot be told from a flushed tiny input, so
+    it is widened (sound, a few false hits).
     """
     least = ar.const(float(ar.fmt.min_normal))
+    zero = ar.is_zero(v)
+    if exact_zero is not None:
+        # a zero the operands make exact (a - a, or a zero factor) was not flushed
+        zero = ar.and_(zero, ar.not_(exact_zero))
     if rnd is U:
-        unsafe_zero = ar.and_(ar.is_zero(v), ar.not_(ar.sign_bit(v)))
+        unsafe_zero = ar.and_(zero, ar.not_(ar.sign_bit(v)))
         return ar.select(unsafe_zero, least, v)
-    unsafe_zero = ar.and_(ar.is_zero(v), ar.sign_bit(v))
+    unsafe_zero = ar.and_(zero, ar.sign_bit(v))
     return ar.select(unsafe_zero, ar.neg(least), v)
 
 
@@ -78,11 +83,12 @@ def interval_axis(ar: Arith, a: AxisInput, *, variant: str = "authors") -> Slab:
 
     def sub(x, y, rnd):
         v = ar.sub(x, y, rnd=rnd)
-        return _directed_flush(ar, v, rnd) if nudge_ops else v
+        # x - y is exactly zero iff x == y (both finite here or the result is not zero)
+        return _directed_flush(ar, v, rnd, ar.eq(x, y)) if nudge_ops else v
 
     def mul(x, y, rnd):
         v = ar.mul(x, y, rnd=rnd)
-        return _directed_flush(ar, v, rnd) if nudge_ops else v
+        return _directed_flush(ar, v, rnd, ar.or_(ar.is_zero(x), ar.is_zero(y))) if nudge_ops else v
 
     # Phase 1: every input becomes an interval [RTN, RTP] (L1). The box needs only its
     # outer bounds: x1LOW <= x1 and x2UP >= x2. A binary64 input beyond Omega gives
