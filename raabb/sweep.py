@@ -78,8 +78,9 @@ SCHEMA = "raabb.sweep/1"
 #: vectors per chunk (a multiple of the shard size, so no shard is generated twice)
 DEFAULT_CHUNK = 8 * SHARD_SIZE
 #: vectors per numpy call inside a chunk (operands stay in cache: about 2x faster than
-#: whole chunks)
-BLOCK = 16384
+#: whole chunks). 32768 measured 3-5 % faster than 16384 for the estimator at every M
+#: (benchmarks/bench_estimator.py --chunk, same run, with the backend's allocator tuning)
+BLOCK = 32768
 #: false-miss vectors kept per row (the count is always exact)
 FALSE_MISS_CAP = 1000
 #: the largest n a sweep accepts (and how messages write it)
