@@ -19,6 +19,18 @@ Elsewhere it composes theory operations with explicit, documented steps:
   clamp overflow per §7.4, then flush a nonzero result below 2^emin as the semantics
   say; then convert (exactly) into the format's sort.
 * **0 * inf := 0**: a mux on the operands' classes.
+* **z3's subnormals in sorts whose exponent is narrow for their precision** are wrong
+  (measured, z3 4.13.4 to 5.5.0: ``fpToFP``, ``fp.mul``, ``fp.sub`` and even exact
+  widening of a subnormal of FPSort(5, 53), FPSort(4, 30), FPSort(3, 16), FPSort(2, 8)
+  give values the theory forbids -- bit-blasted models that z3's own evaluator rejects;
+  the normalised exponent of the smallest subnormal, emin - (p - 1), overflows the
+  bit-blaster's exponent word). Such formats (:func:`z3_sort_trusted` false, with a
+  margin) are never given to z3 as a sort: their values live in a sort with a wider
+  exponent, and every operation takes the unbounded-exponent route of flush-to-zero
+  with IEEE gradual underflow done explicitly: a tiny result is rounded to the
+  subnormal grid as q * roundToIntegral(x / q), q the least subnormal (scaling by a
+  power of two is exact there). ``tests/test_z3_backend.py`` holds the z3 bug and the
+  workaround side by side.
 
 Every composed step is checked against the gmpy2 model on concrete values (tests), and
 the facts the prover needs from them are checked bit-precisely per format
@@ -28,6 +40,7 @@ the facts the prover needs from them are checked bit-precisely per format
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 from typing import Any
 
 try:
@@ -68,6 +81,24 @@ def _sort(e: int, p: int) -> z3.FPSortRef:
     return z3.FPSort(e, p)
 
 
+def _exact(v: Fraction, srt: z3.FPSortRef) -> Any:
+    """The constant v (a power of two the sort holds exactly) as an FP numeral."""
+    return z3.simplify(z3.fpRealToFP(z3.RNE(), z3.RealVal(Fraction(v)), srt))
+
+
+def z3_sort_trusted(e: int, p: int) -> bool:
+    """Whether z3's bit-blasting handles the subnormals of FPSort(e, p) correctly.
+
+    Measured (tests/test_z3_backend.py, z3 4.13.4 .. 5.5.0): wrong from p >= 8 at e = 2,
+    p >= 16 at e = 3, p >= 30 at e = 4, p >= 52 at e = 5; right at (5, 48), (6, 53) and
+    beyond. The pattern is the smallest subnormal's normalised exponent emin - (p - 1)
+    leaving a (e + 2)-bit signed word; we demand 8 more than that, a margin of 4 or more
+    precision bits below every failure measured.
+    """
+    emin = 2 - 2 ** (e - 1)
+    return (p - 1) - emin <= 2 ** (e + 1) - 8
+
+
 class Z3FPArith(Arith):
     """The z3 floating-point backend (bit-precise)."""
 
@@ -80,12 +111,25 @@ class Z3FPArith(Arith):
                  inputs: Format = FLOAT64) -> None:
         super().__init__(fmt, sem, inputs)
         self.p = fmt.precision
-        self.sort = _sort(fmt.exp_bits, max(self.p, 3))           # where values live
+        if not z3_sort_trusted(inputs.exp_bits, inputs.precision):
+            raise InvalidParameter("--inputs", "an input format whose subnormals z3 handles "
+                                   "(z3_sort_trusted; e.g. float16, float32, float64)",
+                                   inputs.name)
         self.in_sort = _sort(inputs.exp_bits, inputs.precision)
-        self.native = self.p >= 3 and not fmt.ftz                 # theory ops are the format's
-        # the exponent width for "unbounded exponent" rounding (FTZ): wide enough for every
+        # the exponent width for "unbounded exponent" rounding: wide enough for every
         # product of two format values and for every input value, with no underflow
-        self.e_wide = max(fmt.exp_bits + 2, inputs.exp_bits + 1)
+        e_w = max(fmt.exp_bits + 2, inputs.exp_bits + 1)
+        while not z3_sort_trusted(e_w, max(self.p + 2, e_w, 4)):
+            e_w += 1
+        self.e_wide = e_w
+        # the same-exponent-range route (the theory's own subnormals) needs z3 to be right
+        # about them in the format's sort and in the wider-significand sort it rounds from
+        self.same_range = (not fmt.ftz and z3_sort_trusted(fmt.exp_bits, max(self.p, 3))
+                           and z3_sort_trusted(fmt.exp_bits, max(self.p + 2, fmt.exp_bits, 4)))
+        self.native = self.p >= 3 and self.same_range             # theory ops are the format's
+        # where values live: the format's sort, or (values of the format, exactly) a sort
+        # with the wide exponent when z3 cannot be trusted with the format's subnormals
+        self.sort = _sort(fmt.exp_bits if self.same_range or fmt.ftz else e_w, max(self.p, 3))
 
     # --- the rounding pipeline -----------------------------------------------------------
     def _op_wide(self, kind: str, rnd: Round, args: tuple, e_out: int, p_out: int) -> Any:
@@ -138,7 +182,7 @@ class Z3FPArith(Arith):
 
     def _rounded(self, kind: str, rnd: Round, args: tuple, flush: str) -> Any:
         fmt, p = self.fmt, self.p
-        if not fmt.ftz:
+        if self.same_range:
             if self.native and not (kind == "sub" and p < fmt.exp_bits):
                 x = args
                 if kind == "convert":
@@ -153,7 +197,8 @@ class Z3FPArith(Arith):
                 return z3.fpToFP(_RM[rnd](), y, self.sort)
             r = self._round_pattern(y, rnd, fmt.exp_bits, p_w)
             return z3.fpToFP(z3.RNE(), r, self.sort)             # exact: r is on the grid
-        # flush-to-zero: unbounded-exponent rounding at precision p, then clamp and flush
+        # flush-to-zero, or IEEE subnormals z3 cannot be trusted with: unbounded-exponent
+        # rounding at precision p, then clamp overflow, then flush or round to the subnormals
         e_w = self.e_wide
         p_w = max(p + 2, e_w, 4)
         y = self._op_wide(kind, rnd, args, e_w, p_w)
@@ -179,6 +224,19 @@ class Z3FPArith(Arith):
         finite = z3.Not(z3.fpIsInf(r))
         r = z3.If(z3.And(finite, z3.fpGT(r, om)), big_pos,
                   z3.If(z3.And(finite, z3.fpLT(r, z3.fpNeg(om))), big_neg, r))
+        if not fmt.ftz:
+            # IEEE gradual underflow, from y (directed, or to odd with >= 3 bits to spare on
+            # the subnormal grid, so RNE after it is correct): q * roundToIntegral(y / q), q
+            # the least subnormal; both scalings are exact in the wide sort. y below the least
+            # normal <=> the exact result is (y's rounding is monotone and the least normal is
+            # a value of its sort; at equality both branches give the least normal). Signed
+            # zeros: roundToIntegral keeps the sign, so -tiny rounded toward zero is -0.
+            ws = _sort(e_w, y.sort().sbits())
+            q = Fraction(fmt.min_subnormal)
+            scaled = z3.fpMul(z3.RNE(), y, _exact(1 / q, ws))
+            grid = z3.fpMul(z3.RNE(), z3.fpRoundToIntegral(_RM[rnd](), scaled), _exact(q, ws))
+            tiny_y = z3.fpLT(z3.fpAbs(y), _exact(fmt.min_normal, ws))
+            return z3.fpToFP(z3.RNE(), z3.If(tiny_y, grid, z3.fpToFP(z3.RNE(), r, ws)), self.sort)
         # flush a nonzero result below the least normal
         tiny = z3.And(z3.fpLT(z3.fpAbs(r), nrm), z3.Not(z3.fpIsZero(r)))
         zero = z3.If(z3.fpIsNegative(r), z3.fpMinusZero(rs), z3.fpPlusZero(rs))

@@ -1,0 +1,115 @@
+"""The bit-precise z3 backend: its composed encodings equal the gmpy2 model, and it never
+hands z3 a sort whose subnormals z3 gets wrong.
+
+z3 (4.13.4 .. 5.5.0 measured) bit-blasts the subnormals of sorts with a narrow exponent
+for their precision wrongly: e.g. it finds a binary64 x with RTP(x) < x at FPSort(5, 53),
+and a model its own evaluator then rejects. The backend routes such formats through a
+wide-exponent sort with explicit gradual underflow (raabb/backends/z3.py).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+import z3
+
+from raabb.arith import Round
+from raabb.backends.mpfr import MpfrArith, to_float
+from raabb.backends.z3 import Z3FPArith, ZIn, fp_to_float, z3_sort_trusted
+from raabb.formats import Format, Semantics
+
+FTZ_DIRECTED = Semantics(ftz_convert="directed", ftz_ops="directed")
+DIRS = (Round.UP, Round.DOWN, Round.NEAREST)
+
+# native sorts, p < E subtraction, M = 1, flush-to-zero, and formats z3 is not trusted with
+FORMATS = [(Format(8, 7), Semantics()), (Format(11, 4), Semantics()), (Format(5, 1), Semantics()),
+           (Format(5, 3, "ftz"), Semantics()), (Format(5, 3, "ftz"), FTZ_DIRECTED),
+           (Format(5, 52), Semantics()), (Format(3, 20), Semantics()), (Format(2, 9), Semantics()),
+           (Format(2, 1), Semantics()), (Format(4, 30, "ftz"), FTZ_DIRECTED)]
+
+
+def _inputs(fmt: Format, rng: random.Random, n: int) -> list[float]:
+    """binary64 values around the format's normal, subnormal and overflow ranges."""
+    e_lo = fmt.emin - fmt.frac_bits - 3
+    out = [0.0, -0.0, float(fmt.min_normal), float(fmt.min_subnormal), float(fmt.max_finite)]
+    for _ in range(n):
+        e = rng.choice([rng.randint(e_lo, fmt.emin + 1), rng.randint(fmt.emin, fmt.emax + 1)])
+        out.append(rng.choice([-1, 1]) * rng.uniform(1, 2) * 2.0 ** e)
+    return out
+
+
+def _same(a: float, b: float) -> bool:
+    return (math.isnan(a) and math.isnan(b)) or (a == b and math.copysign(1, a) == math.copysign(1, b))
+
+
+def _z3(term) -> float:
+    return fp_to_float(z3.simplify(term.t))
+
+
+@pytest.mark.parametrize("fmt,sem", FORMATS, ids=lambda v: getattr(v, "name", None) or str(v))
+def test_every_operation_equals_the_gmpy2_model(fmt, sem):
+    """convert, sub and mul in each direction, bit for bit (incl. signed zeros, overflow)."""
+    rng = random.Random(fmt.exp_bits * 100 + fmt.frac_bits)
+    za, ma = Z3FPArith(fmt, sem), MpfrArith(fmt, sem)
+    xs = _inputs(fmt, rng, 25)
+    for x in xs:
+        for d in DIRS:
+            want = to_float(ma.convert(ma.input(x), rnd=d))
+            got = _z3(za.convert(za.input(x), rnd=d))
+            assert _same(got, want), (fmt, sem, "convert", d, x.hex(), got, want)
+    vals = [to_float(ma.convert(ma.input(x), rnd=rng.choice(DIRS))) for x in xs]
+    for _ in range(60):
+        a, b = rng.choice(vals), rng.choice(vals)
+        for d in DIRS:
+            for op in ("sub", "mul"):
+                want = to_float(getattr(ma, op)(ma.const(a), ma.const(b), rnd=d))
+                got = _z3(getattr(za, op)(za.const(a), za.const(b), rnd=d))
+                assert _same(got, want), (fmt, sem, op, d, a.hex(), b.hex(), got, want)
+
+
+def _convert_breaks_direction(ar_convert, in_sort, rnd: Round, timeout_ms: int = 60000):
+    """Ask z3 for a finite x whose conversion breaks its direction, both compared in a sort
+    wide enough to hold them exactly (and one z3 is trusted with)."""
+    wide = z3.FPSort(16, 120)
+    assert z3_sort_trusted(16, 120)
+    x = z3.FP("x", in_sort)
+    y = ar_convert(x)
+    s = z3.Solver()
+    s.set(timeout=timeout_ms)
+    yw, xw = z3.fpToFP(z3.RNE(), y, wide), z3.fpToFP(z3.RNE(), x, wide)
+    s.add(z3.Not(z3.fpIsNaN(x)), z3.Not(z3.fpIsInf(x)),
+          z3.fpLT(yw, xw) if rnd is Round.UP else z3.fpGT(yw, xw))
+    return s.check(), s
+
+
+@pytest.mark.parametrize("e,p", [(5, 53), (3, 20), (2, 10)])
+def test_z3_raw_sort_is_wrong_where_we_do_not_trust_it(e, p):
+    """The z3 bug this backend works around, kept visible: wherever z3's raw directed
+    conversion is caught breaking its direction, z3_sort_trusted says so. (If a future z3
+    fixes the bug this test still passes; the predicate then is merely conservative.)"""
+    r, s = _convert_breaks_direction(lambda x: z3.fpToFP(z3.RTP(), x, z3.FPSort(e, p)),
+                                     z3.Float64(), Round.UP)
+    if r == z3.sat:                       # a model z3's own evaluator rejects: the bug
+        assert z3.is_false(s.model().eval(z3.And(*s.assertions()), model_completion=True))
+    assert not z3_sort_trusted(e, p)
+
+
+@pytest.mark.parametrize("e,p", [(5, 53), (3, 20), (2, 10), (8, 24), (11, 53)])
+def test_backend_conversion_keeps_its_direction_bit_precisely(e, p):
+    """Symbolically, over every binary64 input: the backend's RTP conversion is >= x and its
+    RTN conversion <= x, also where z3's own sort for the format would be wrong."""
+    fmt = Format(e, p - 1)
+    ar = Z3FPArith(fmt)
+    for rnd in (Round.UP, Round.DOWN):
+        r, _ = _convert_breaks_direction(lambda x: ar.convert(ZIn(x), rnd=rnd).t, ar.in_sort, rnd)
+        assert r == z3.unsat, (fmt, rnd, r)
+
+
+def test_trust_predicate_matches_the_measured_boundary():
+    """Trusted well inside the measured region, untrusted at every measured failure."""
+    for e, p in [(5, 52), (5, 53), (4, 30), (3, 16), (2, 8)]:
+        assert not z3_sort_trusted(e, p)
+    for e, p in [(5, 40), (6, 53), (8, 53), (11, 53), (11, 3), (5, 11), (8, 24)]:
+        assert z3_sort_trusted(e, p)
