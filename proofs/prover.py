@@ -317,9 +317,38 @@ def _solve_cross(task: dict, t0: float) -> dict:
         out["witness"] = {k: fp_to_float(m.eval(v, model_completion=True))
                           for k, v in (("origin", o), ("inv_dir", inv), ("lo", lo), ("hi", hi))}
         out["witness"]["parallel"] = z3.is_true(m.eval(par, model_completion=True))
+        # a model is evidence only once replayed: by z3's own evaluator, and through the
+        # gmpy2 model of the same axis (z3's bit-blasting has been caught wrong: see
+        # raabb/backends/z3.py); a model failing either is a solver bug, not a witness
+        holds = z3.is_true(m.eval(z3.And(*s.assertions()), model_completion=True))
+        if not (holds and _cross_replays(task, goal, out["witness"])):
+            d = pathlib.Path(task.get("export") or tempfile.mkdtemp(prefix="raabb-bad-model-"))
+            d.mkdir(parents=True, exist_ok=True)
+            path = d / f"X-{goal}.z3.smt2"
+            path.write_text(s.to_smt2())
+            out["bad_model"] = str(path)
+            out["detail"] = ("z3's model fails replay ("
+                             + ("gmpy2 model disagrees" if holds else "z3's evaluator rejects it")
+                             + ")")
     elif status == "unknown":
         out["detail"] = s.reason_unknown() or "timeout"
     return out
+
+
+def _cross_replays(task: dict, goal: str, w: dict) -> bool:
+    """Whether the gmpy2 model of the axis, on the witness, is alive and shows the goal."""
+    from raabb.arith import AxisInput
+    from raabb.backends.mpfr import MpfrArith, to_float
+
+    ar = MpfrArith(task["fmt"], task["sem"], task["inputs"])
+    o, inv, lo, hi, par = w["origin"], w["inv_dir"], w["lo"], w["hi"], w["parallel"]
+    alive = (lo <= o <= hi) if par else (hi > o if inv > 0 else lo < o)
+    slab = task["alg"].axis(ar, AxisInput(ar.input(o), ar.input(inv), ar.input(lo),
+                                          ar.input(hi), ar.flag(par)))
+    tn, tf = to_float(slab.t_near), to_float(slab.t_far)
+    shows = {"miss": bool(slab.miss.b), "nan-near": math.isnan(tn), "nan-far": math.isnan(tf),
+             "far-nonpositive": tf <= 0, "near-plus-inf": tn == math.inf}[goal]
+    return alive and shows
 
 
 # --- parent side -------------------------------------------------------------------------------
@@ -370,6 +399,12 @@ def cached(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
         return None  # a damaged entry is ignored (prove() rewrites it)
     v.seconds = time.monotonic() - t0
     return v
+
+
+# --timeout bounds the whole proof: a query never gets less than this (z3 needs a moment to
+# answer "timeout"), and the parent waits this long past the deadline for those answers
+MIN_QUERY_SECONDS = 0.05
+COLLECT_GRACE = 0.25
 
 
 class _Pool:
@@ -504,7 +539,7 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
 
     def solve_here(q, name: str) -> tuple[str, float, z3.ModelRef | None]:
         s = abstract_solver()
-        s.set(timeout=max(1, int(max(0.5, deadline - time.monotonic()) * 1000)))
+        s.set(timeout=max(1, int(max(MIN_QUERY_SECONDS, deadline - time.monotonic()) * 1000)))
         s.add(*q.assertions)
         if export_smt2:
             _export({"export": export_smt2}, name, s.to_smt2())
@@ -545,18 +580,25 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
     results: dict = {}
     if tasks:
         for t in tasks:
-            t.setdefault("timeout", max(0.5, deadline - time.monotonic()))
+            left = max(MIN_QUERY_SECONDS, deadline - time.monotonic())
+            t["timeout"] = min(t.get("timeout", left), left)
         pool = _Pool(min(jobs, len(tasks)), tasks)
         terminate = True
         try:
             pending = {i: pool.submit(i) for i in range(len(tasks))}
-            results = _wait(pending, deadline + 1.0, should_stop, on_progress, [0], len(tasks))
+            results = _wait(pending, deadline + COLLECT_GRACE, should_stop, on_progress, [0],
+                            len(tasks))
             # tasks still queued when the deadline passed must not run to their own time
             # boxes: stop the workers now
             terminate = any(r.get("detail") == "timeout" for r in results.values())
         finally:
             pool.close(terminate=terminate)
 
+    bad_models = [r for r in results.values() if r.get("bad_model")]
+    if bad_models:
+        raise SolverError(f"{solver_version()} answered sat with a model that fails replay "
+                          f"({bad_models[0]['detail']}); no verdict",
+                          saved=[r["bad_model"] for r in bad_models])
     disagreements = [r for r in results.values() if r.get("disagreement")]
     if disagreements:
         d = disagreements[0]

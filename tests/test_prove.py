@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import pathlib
 
 import numpy as np
 import pytest
@@ -236,7 +237,7 @@ def test_cancellation_stops_the_proof():
 
 def test_a_timeout_gives_unknown_never_proved():
     """A proof whose budget ends before its queries do is unknown, with the reason."""
-    v = _prove("robust", Format(5, 3, "ftz"), FTZ_PLAIN, timeout=0.3, use_cache=False)
+    v = _prove("robust", Format(11, 52, "ftz"), FTZ_PLAIN, timeout=0.2, use_cache=False)
     assert v.verdict == "unknown"
     assert "timeout" in v.reason or "did not finish" in v.reason
     assert v.exit_code == 3
@@ -368,3 +369,24 @@ def test_an_unknown_second_solver_is_a_bad_parameter():
     """--solver must name a supported solver."""
     with pytest.raises(InvalidParameter, match="--solver"):
         _prove("robust", Format(5, 3), second_solver="yices")
+
+
+def test_a_cross_check_model_that_fails_replay_is_an_error(monkeypatch, tmp_path):
+    """A bit-precise sat whose model the gmpy2 replay does not confirm is a solver bug:
+    SolverError with the query saved, never a witness or a verdict."""
+    from proofs import prover
+    from raabb.errors import SolverError
+
+    monkeypatch.setattr(prover, "_cross_replays", lambda task, goal, w: False)
+    with pytest.raises(SolverError, match="fails replay") as e:
+        # interval under propagate: X[nan-near] is reachable (0 * inf on an alive axis)
+        _prove("interval", Format(8, 23), PROPAGATE, crosscheck=5.0, use_cache=False,
+               export_smt2=str(tmp_path / "q"))
+    assert e.value.saved and all(pathlib.Path(p).is_file() for p in e.value.saved)
+
+
+def test_genuine_cross_check_models_replay_through_gmpy2():
+    """The real replay accepts the models z3 gives where the special value is reachable."""
+    v = _prove("interval", Format(8, 23), PROPAGATE, crosscheck=5.0, use_cache=False)
+    assert v.verdict == "counterexample"
+    assert any(lm.lemma.startswith("X[") and lm.status == "violated" for lm in v.lemmas)

@@ -318,7 +318,7 @@ def test_unknown_verdict_is_an_ordinary_result(served: str) -> None:
     """A proof that runs out of time answers OK with verdict UNKNOWN and a reason."""
     req = pb.ProveRequest(format=pb.Format(exp_bits=11, frac_bits=52),
                           algorithm=pb.Algorithm(name="robust"),
-                          options=pb.ProveOptions(timeout_seconds=0.5, crosscheck_seconds=0.5,
+                          options=pb.ProveOptions(timeout_seconds=0.2, crosscheck_seconds=0.5,
                                                   no_cache=True, jobs=1))
     resp = _stub(served).Prove(req, timeout=30)
     assert resp.verdict == pb.VERDICT_UNKNOWN and resp.reason and not resp.cached
