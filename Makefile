@@ -17,7 +17,8 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/raabb sweep --mant 1..10,23 --exp 8 --algorithm naive,interval,robust --workload uniform --n 100000 --seed 0
 	$(BIN)/raabb prove --mant 7 --exp 8 --algorithm robust
-	$(BIN)/raabb prove --mant 7 --exp 8 --algorithm naive --no-cache || true
+	@# naive is expected to be refuted: exit 1 (counterexample) passes, anything else fails
+	$(BIN)/raabb prove --mant 7 --exp 8 --algorithm naive --no-cache; test $$? -eq 1
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
