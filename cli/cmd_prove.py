@@ -61,6 +61,8 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
             note = {"proved": "bit-precise cross-check: unsat",
                     "violated": "bit-precise cross-check: reachable (witness used)",
                     "unknown": "bit-precise cross-check: not finished in its time box"}[items[0].status]
+            if items[0].detail.startswith("skipped"):
+                note = f"bit-precise cross-check {items[0].detail}"
         out.append(f"  {name:18s} {status:9s} {cases:8s} {secs:7.2f} s  {note}{more}")
     asked = [lm for lm in v.lemmas if lm.second]
     if asked:

@@ -43,6 +43,7 @@ from typing import Any
 import z3
 
 from raabb.arith import Algorithm
+from raabb.backends.z3 import z3_sort_trusted
 from raabb.errors import Cancelled, InvalidParameter, SolverError
 from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
 from raabb.vectors import Vectors
@@ -569,9 +570,15 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
                 for case in CASES:
                     tasks.append(dict(base, kind="axis", lemma=lemma, case=case,
                                       contract=contract))
-        if crosscheck > 0:
+        if crosscheck > 0 and z3_sort_trusted(inputs.exp_bits, inputs.precision):
             for goal in CROSS_GOALS:
                 tasks.append(dict(base, kind="cross", goal=goal, timeout=crosscheck))
+        elif crosscheck > 0:
+            # the lemmas do not need z3's FP sorts; the corroboration would, and z3 gets
+            # this input format's subnormals wrong (raabb/backends/z3.py)
+            lemmas.append(LemmaResult("X[*]", "-", "unknown", 0.0, kind="bit-precise",
+                                      detail=f"skipped: {solver_version()} mishandles the "
+                                      f"subnormals of the input sort {inputs.name}"))
         route = ROUTE_DECOMPOSED.format(model=model)
     else:
         tasks.append(dict(base, kind="whole"))

@@ -390,3 +390,12 @@ def test_genuine_cross_check_models_replay_through_gmpy2():
     v = _prove("interval", Format(8, 23), PROPAGATE, crosscheck=5.0, use_cache=False)
     assert v.verdict == "counterexample"
     assert any(lm.lemma.startswith("X[") and lm.status == "violated" for lm in v.lemmas)
+
+
+def test_an_input_format_z3_mishandles_skips_only_the_cross_checks():
+    """--inputs E3M20 (subnormals z3 bit-blasts wrongly): the lemmas still decide, and the
+    skipped corroboration is named in the verdict rather than run on a wrong encoding."""
+    v = _prove("robust", Format(3, 3), inputs=Format(3, 20), crosscheck=1.0, use_cache=False)
+    assert v.verdict == "proved"
+    skipped = [lm for lm in v.lemmas if lm.kind == "bit-precise"]
+    assert len(skipped) == 1 and skipped[0].detail.startswith("skipped") and "E3M20" in skipped[0].detail

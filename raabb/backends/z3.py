@@ -32,9 +32,9 @@ Elsewhere it composes theory operations with explicit, documented steps:
   power of two is exact there). ``tests/test_z3_backend.py`` holds the z3 bug and the
   workaround side by side.
 
-Every composed step is checked against the gmpy2 model on concrete values (tests), and
-the facts the prover needs from them are checked bit-precisely per format
-(proofs/obligations).
+Every operation, composed or not, is checked against the gmpy2 model on concrete values
+(tests/test_z3_backend.py); the prover uses this backend for its bit-precise
+cross-checks (proofs/prover.py), whose models are replayed through the gmpy2 model.
 """
 
 from __future__ import annotations
