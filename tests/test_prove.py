@@ -12,6 +12,7 @@ import pytest
 from click.testing import CliRunner
 
 from tests.mutants import mutant
+from tests.slowdown import slow_queries
 from raabb import algorithms
 from raabb.arith import AxisInput
 from raabb.backends.numpy import NIn, NumpyArith
@@ -223,8 +224,9 @@ def test_a_repeat_proof_comes_from_the_cache():
     assert [x.status for x in a.lemmas] == [x.status for x in b.lemmas]
 
 
-def test_cancellation_stops_the_proof():
+def test_cancellation_stops_the_proof(monkeypatch):
     """should_stop returning true stops the workers and raises Cancelled."""
+    slow_queries(monkeypatch)
     calls = []
 
     def stop():
@@ -235,9 +237,10 @@ def test_cancellation_stops_the_proof():
         _prove("robust", Format(8, 23), use_cache=False, should_stop=stop)
 
 
-def test_a_timeout_gives_unknown_never_proved():
+def test_a_timeout_gives_unknown_never_proved(monkeypatch):
     """A proof whose budget ends before its queries do is unknown, with the reason."""
-    v = _prove("robust", Format(11, 52, "ftz"), FTZ_PLAIN, timeout=0.2, use_cache=False)
+    slow_queries(monkeypatch)
+    v = _prove("robust", Format(11, 52, "ftz"), FTZ_PLAIN, timeout=0.5, use_cache=False)
     assert v.verdict == "unknown"
     assert "timeout" in v.reason or "did not finish" in v.reason
     assert v.exit_code == 3

@@ -42,6 +42,7 @@ from raabb import vectors as vectors_mod
 from raabb.errors import Cancelled, InvalidParameter, PluginError
 from raabb.formats import FLOAT64, Format, Semantics
 from raabb.vectors import Vectors
+from tests.slowdown import slow_queries
 
 VERIFIER = pb.DESCRIPTOR.services_by_name["Verifier"]
 #: a proof that takes a few seconds uncached (and is then cached)
@@ -314,11 +315,12 @@ def test_prove_remote_equals_local(client: Client, served: str) -> None:
     assert raw.inputs.exp_bits == FLOAT64.exp_bits and raw.inputs.frac_bits == FLOAT64.frac_bits
 
 
-def test_unknown_verdict_is_an_ordinary_result(served: str) -> None:
+def test_unknown_verdict_is_an_ordinary_result(served: str, monkeypatch) -> None:
     """A proof that runs out of time answers OK with verdict UNKNOWN and a reason."""
+    slow_queries(monkeypatch)      # the server runs in this process: its workers are slowed
     req = pb.ProveRequest(format=pb.Format(exp_bits=11, frac_bits=52),
                           algorithm=pb.Algorithm(name="robust"),
-                          options=pb.ProveOptions(timeout_seconds=0.2, crosscheck_seconds=0.5,
+                          options=pb.ProveOptions(timeout_seconds=0.5, crosscheck_seconds=0.5,
                                                   no_cache=True, jobs=1))
     resp = _stub(served).Prove(req, timeout=30)
     assert resp.verdict == pb.VERDICT_UNKNOWN and resp.reason and not resp.cached
@@ -383,8 +385,9 @@ def test_reflection_lists_the_services(served: str) -> None:
 
 
 # --- deadlines and cancellation -------------------------------------------------------------
-def test_deadline_interrupts_a_slow_proof(served: str) -> None:
+def test_deadline_interrupts_a_slow_proof(served: str, monkeypatch) -> None:
     """A tiny deadline on an expensive uncached proof: DEADLINE_EXCEEDED, and the proof stops."""
+    slow_queries(monkeypatch)             # expensive on any machine
     t0 = time.monotonic()
     with pytest.raises(grpc.RpcError) as e:
         _stub(served).Prove(SLOW, timeout=1.5)
@@ -393,16 +396,18 @@ def test_deadline_interrupts_a_slow_proof(served: str) -> None:
     assert _eventually(lambda: not _proof_processes(), 8), "the proof process kept running"
 
 
-def test_client_deadline_is_cancelled(client: Client) -> None:
+def test_client_deadline_is_cancelled(client: Client, monkeypatch) -> None:
     """The client raises raabb's Cancelled when its deadline passes."""
+    slow_queries(monkeypatch)
     with pytest.raises(Cancelled):
         client.prove("robust", Format(11, 52), timeout=600, crosscheck=600, use_cache=False,
                      jobs=1, deadline=0.5)
     assert _eventually(lambda: not _proof_processes(), 8)
 
 
-def test_cancelling_a_proof_stops_it(served: str) -> None:
+def test_cancelling_a_proof_stops_it(served: str, monkeypatch) -> None:
     """Cancelling a running Prove stops its proof process."""
+    slow_queries(monkeypatch)
     fut = _stub(served).Prove.future(SLOW, timeout=60)
     assert _eventually(lambda: bool(_proof_processes()), 10), "no proof process started"
     fut.cancel()
