@@ -29,6 +29,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import inspect
 import json
 import math
 import multiprocessing
@@ -374,8 +375,30 @@ def cache_dir() -> pathlib.Path:
     return pathlib.Path(base) / "raabb" / "proofs"
 
 
+def algorithm_key(alg: Algorithm) -> str | None:
+    """What identifies alg's definition for the cache: its source_key (built-ins, plug-in
+    files: a hash of their text), else a hash of its functions' source code; None (never
+    cached) when neither exists. A plug-in's key covers its own file, not modules it
+    imports: after editing those, prove with --no-cache."""
+    if alg.source_key:
+        return alg.source_key
+    h = hashlib.sha256(alg.name.encode())
+    for f in (alg.axis, alg.whole, alg.combine):
+        if f is None:
+            continue
+        if isinstance(f, functools.partial):           # its bound arguments matter too
+            h.update(repr((f.args, sorted(f.keywords.items()))).encode())
+            f = f.func
+        try:
+            h.update(inspect.getsource(f).encode())
+        except (OSError, TypeError):
+            return None
+    return h.hexdigest()
+
+
 def cache_key(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, options: dict) -> str:
-    blob = json.dumps({"alg": alg.source_key or alg.name, "fmt": fmt.as_dict(),
+    """The cache entry's name; only for algorithms with an algorithm_key."""
+    blob = json.dumps({"alg": algorithm_key(alg), "fmt": fmt.as_dict(),
                        "sem": sem.relevant(fmt), "inputs": inputs.as_dict(), "options": options,
                        "solver": solver_version(), "code": _prover_code_hash()},
                       sort_keys=True)
@@ -383,7 +406,9 @@ def cache_key(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, optio
 
 
 def _cache_path(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, *,
-                crosscheck: float, second_solver: str | None) -> pathlib.Path:
+                crosscheck: float, second_solver: str | None) -> pathlib.Path | None:
+    if algorithm_key(alg) is None:
+        return None                                    # an unidentifiable definition
     options = {"crosscheck": crosscheck > 0, "second_solver": second_solver}
     return cache_dir() / f"{cache_key(alg, fmt, sem, inputs, options)}.json"
 
@@ -394,6 +419,8 @@ def cached(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
     """The verdict prove() would return from its cache, or None (no entry, or unreadable)."""
     t0 = time.monotonic()
     path = _cache_path(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver)
+    if path is None:
+        return None
     try:
         v = Verdict.from_dict(json.loads(path.read_text()), alg.name, fmt, sem, inputs)
     except (OSError, ValueError, KeyError, TypeError):
@@ -500,7 +527,7 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
                               on_progress=on_progress, second_solver=second_solver,
                               second_timeout=second_timeout)
     verdict.seconds = time.monotonic() - t_start
-    if use_cache and verdict.verdict != "unknown":
+    if use_cache and cpath is not None and verdict.verdict != "unknown":
         try:
             cpath.parent.mkdir(parents=True, exist_ok=True)
             tmp = cpath.with_suffix(f".tmp{os.getpid()}")

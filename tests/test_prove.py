@@ -402,3 +402,37 @@ def test_an_input_format_z3_mishandles_skips_only_the_cross_checks():
     assert v.verdict == "proved"
     skipped = [lm for lm in v.lemmas if lm.kind == "bit-precise"]
     assert len(skipped) == 1 and skipped[0].detail.startswith("skipped") and "E3M20" in skipped[0].detail
+
+
+def test_editing_a_plugin_that_exports_an_algorithm_invalidates_the_cache(tmp_path):
+    """Review finding: a plug-in exporting an Algorithm object was cached under its name
+    alone, so an edit that broke it still came back proved from the cache."""
+    plugin = tmp_path / "mine.py"
+    text = ("import functools\nfrom raabb.arith import Algorithm\n"
+            "from raabb.algorithms.interval import interval_axis\n"
+            "mine = Algorithm(name='mine', axis=functools.partial(interval_axis, "
+            "variant='{v}'))\n")
+    plugin.write_text(text.format(v="robust"))
+    first = _prove(algorithms.get(f"{plugin}:mine"), Format(5, 3))
+    assert first.verdict == "proved" and not first.cached
+    assert _prove(algorithms.get(f"{plugin}:mine"), Format(5, 3)).cached
+    plugin.write_text(text.format(v="printed"))
+    _assert_replayed(_prove(algorithms.get(f"{plugin}:mine"), Format(5, 3)))
+
+
+def test_algorithms_built_in_python_are_keyed_by_their_code():
+    """Two Algorithm objects with one name but different functions never share an entry;
+    one whose code cannot be read is never cached."""
+    from proofs.prover import algorithm_key
+    from raabb.algorithms.interval import interval_axis
+    from raabb.algorithms.naive import naive_axis
+    from raabb.arith import Algorithm
+
+    a, b = Algorithm(name="x", axis=interval_axis), Algorithm(name="x", axis=naive_axis)
+    assert algorithm_key(a) and algorithm_key(b) and algorithm_key(a) != algorithm_key(b)
+    import functools
+    r, pr = (Algorithm(name="x", axis=functools.partial(interval_axis, variant=v))
+             for v in ("robust", "printed"))
+    assert algorithm_key(r) != algorithm_key(pr)
+    made = Algorithm(name="x", axis=eval("lambda ar, a: a"))      # no source to read
+    assert algorithm_key(made) is None

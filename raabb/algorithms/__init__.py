@@ -12,6 +12,7 @@ A plug-in attribute may be
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import importlib.util
@@ -65,7 +66,10 @@ def names() -> list[str]:
 
 def _from_attr(obj, name: str, key: str) -> Algorithm:
     if isinstance(obj, Algorithm):
-        return obj
+        # the proof cache must see an edit of the file: key it by the file's text too (an
+        # Algorithm's own source_key, if any, only describes what it was built from)
+        return dataclasses.replace(obj, source_key=hashlib.sha256(
+            (key + "\0" + obj.source_key).encode()).hexdigest())
     if not callable(obj):
         raise PluginError(f"{name} is not a function or an Algorithm")
     try:
