@@ -292,7 +292,8 @@ def _solve_cross(task: dict, t0: float) -> dict:
     o, inv, lo, hi = (z3.FP(n, srt) for n in ("o", "inv", "lo", "hi"))
     par = z3.Bool("parallel_flag")  # not "par": a reserved word of SMT-LIB 2.6
     pre = [z3.Not(z3.fpIsNaN(v)) for v in (o, inv, lo, hi)]
-    pre += [z3.Not(z3.fpIsInf(v)) for v in (o, inv, lo, hi)]
+    pre += [z3.Not(z3.fpIsInf(v)) for v in (o, lo, hi)]
+    pre += [z3.Or(par, z3.Not(z3.fpIsInf(inv)))]      # a parallel axis's 1/(+-0) = +-inf
     pre += [z3.fpLEQ(lo, hi), z3.Or(par, z3.Not(z3.fpIsZero(inv)))]
     zero = z3.FPVal(0.0, srt)
     # alive (exact): comparisons of the inputs only, so exact in the input sort
@@ -678,8 +679,11 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
                                       second=r.get("second", "")))
             if r["status"] == "violated":
                 w = r["witness"]
+                # a parallel axis's infinite inverse direction: the search tries +-inf
+                # there itself (proofs/search.py), so the witness keeps a finite stand-in
+                inv = w["inv_dir"] if math.isfinite(w["inv_dir"]) else 0.0
                 witnesses.insert(0, AxisWitness(f"X[{t['goal']}]", "bit-precise",
-                                                Fraction(w["origin"]), Fraction(w["inv_dir"]),
+                                                Fraction(w["origin"]), Fraction(inv),
                                                 Fraction(w["lo"]), Fraction(w["hi"]),
                                                 w["parallel"]))
                 cross_conflicts.append(t["goal"])

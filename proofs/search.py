@@ -162,11 +162,13 @@ def replay(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, vectors:
 
 
 def valid_inputs(vectors: Vectors, inputs: Format) -> np.ndarray:
-    """Rows whose every value is a finite value of the input format (and well formed)."""
+    """Rows whose every value is a finite value of the input format (and well formed), but
+    for a parallel axis's inverse direction, which may also be +-inf."""
     ok = np.ones(len(vectors), dtype=bool)
     for f in ("origin", "inv_dir", "box_min", "box_max"):
         a = getattr(vectors, f)
-        ok &= np.isfinite(a).all(axis=1)
+        fine = np.isfinite(a) | (np.isinf(a) & vectors.parallel) if f == "inv_dir" else np.isfinite(a)
+        ok &= fine.all(axis=1)
     ok &= (vectors.box_min <= vectors.box_max).all(axis=1)
     ok &= ((vectors.inv_dir != 0) | vectors.parallel).all(axis=1)
     if inputs != FLOAT64:
@@ -184,13 +186,16 @@ def completions(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
     fd = FractionField()
     cand_axes = []
     pools = [_neighbours(v, fmt, inputs) for v in (w.origin, w.inv_dir, w.lo, w.hi)]
+    if w.parallel:   # the theorem lets a parallel axis's inverse direction be 1/(+-0) too
+        pools[1] += [math.inf, -math.inf]
     for o, inv, lo, hi in itertools.islice(itertools.product(*pools), 256):
         if lo > hi or (not w.parallel and inv == 0):
             continue
         cand_axes.append(dict(origin=o, inv_dir=inv, lo=lo, hi=hi, parallel=w.parallel))
     out: list[dict] = []
     for ax in cand_axes:
-        en, ef, alive = exact_axis(fd, Fraction(ax["origin"]), Fraction(ax["inv_dir"]),
+        inv_q = Fraction(ax["inv_dir"]) if math.isfinite(ax["inv_dir"]) else Fraction(0)
+        en, ef, alive = exact_axis(fd, Fraction(ax["origin"]), inv_q,     # (unused if parallel)
                                    Fraction(ax["lo"]), Fraction(ax["hi"]), ax["parallel"])
         if not alive:
             continue

@@ -3,7 +3,7 @@
 **Theorem (no false miss).** For a format F = (E, M, subnormals), hardware semantics S
 and input format I (binary64 by default): for every input vector of I -- finite values;
 box min <= box max per axis; a non-parallel axis has a non-zero inverse direction; a
-parallel axis has its flag set and any inverse direction -- if the exact slabs test
+parallel axis has its flag set and any inverse direction (finite or +-inf) -- if the exact slabs test
 (:func:`raabb.reference.exact_hit`) says HIT, the algorithm at (F, S) says HIT.
 
 The queries here are about the **abstract** interpretation
@@ -116,8 +116,11 @@ def far_ok(t: AVal, e_far: Any, parallel: Any, contract: str) -> Any:
 
 
 def _axis_inputs(ar: AbstractArith, tag: str) -> tuple[dict[str, Any], AxisInput, list[Any]]:
-    o, inv, lo, hi = (ar.fresh_input(f"{tag}{n}") for n in ("o", "inv", "lo", "hi"))
     par = z3.Bool(f"{ar.prefix}_{tag}par")
+    # a parallel axis's inverse direction is arbitrary: finite, or the 1/(+-0) = +-inf a
+    # renderer computes (raabb.vectors accepts it there); the other inputs are finite
+    o, lo, hi = (ar.fresh_input(f"{tag}{n}") for n in ("o", "lo", "hi"))
+    inv = ar.fresh_input(f"{tag}inv", may_be_inf=par)
     pre = [lo.r <= hi.r, z3.Or(par, inv.r != 0)]
     handles = {"origin": o, "inv_dir": inv, "lo": lo, "hi": hi, "parallel": par}
     return handles, AxisInput(o, inv, lo, hi, ABool(par)), pre

@@ -149,12 +149,15 @@ def test_a_safe_mutant_is_not_called_a_counterexample():
 
 # --- verdicts agree with exhaustive enumeration --------------------------------------------------
 def _values(fmt: Format) -> np.ndarray:
-    vals = set()
+    """Every finite value of fmt, -0 and +0 both (keyed by bit pattern: a set of floats
+    would merge them, as the independent review found)."""
+    vals = {}
     for sign, e, f in itertools.product((1.0, -1.0), range(2 ** fmt.exp_bits - 1),
                                         range(2 ** fmt.frac_bits)):
         m = (f / 2 ** fmt.frac_bits) if e == 0 else 1 + f / 2 ** fmt.frac_bits
-        vals.add(math.copysign(m * 2.0 ** (max(e, 1) - fmt.bias), sign))
-    return np.array(sorted(vals))
+        x = math.copysign(m * 2.0 ** (max(e, 1) - fmt.bias), sign)
+        vals[x.hex()] = x
+    return np.array(sorted(vals.values()))
 
 
 def _enumerate_axis(alg, fmt, sem, inputs):
@@ -167,11 +170,18 @@ def _enumerate_axis(alg, fmt, sem, inputs):
     for par in (False, True):
         sel = np.ones(o.shape, bool) if par else inv != 0
         oo, ii, ll, hh = o[sel], inv[sel], lo[sel], hi[sel]
+        if par:   # a parallel axis's inverse direction may also be 1/(+-0) = +-inf
+            # distinct boxes by bit pattern (so -0 and +0 stay apart)
+            box = np.unique(np.stack([oo, ll, hh]).view(np.int64), axis=1).view(np.float64)
+            n = box.shape[1]
+            oo, ll, hh = (np.concatenate([a, b, b]) for a, b in zip((oo, ll, hh), box))
+            ii = np.concatenate([ii, np.full(n, np.inf), np.full(n, -np.inf)])
         ar = NumpyArith(fmt, sem, inputs)
         flag = np.full(oo.shape, par)
         s = alg.axis(ar, AxisInput(NIn(oo), NIn(ii), NIn(ll), NIn(hh), ar.flag(flag)))
         tn, tf, miss = (np.broadcast_to(x.a, oo.shape) for x in (s.t_near, s.t_far, s.miss))
-        t1, t2 = (ll - oo) * ii, (hh - oo) * ii   # exact: tiny dyadic values
+        with np.errstate(invalid="ignore"):        # 0 * inf on parallel axes: unused there
+            t1, t2 = (ll - oo) * ii, (hh - oo) * ii   # exact: tiny dyadic values
         e_near, e_far = np.minimum(t1, t2), np.maximum(t1, t2)
         alive = ((ll <= oo) & (oo <= hh)) if par else (e_far > 0)
         near_fin = np.isfinite(tn) & ((tn <= 0) | (~np.bool_(par) & (tn <= e_near)))
@@ -436,3 +446,28 @@ def test_algorithms_built_in_python_are_keyed_by_their_code():
     assert algorithm_key(r) != algorithm_key(pr)
     made = Algorithm(name="x", axis=eval("lambda ar, a: a"))      # no source to read
     assert algorithm_key(made) is None
+
+
+INF_ONLY_BUG = '''
+from raabb.algorithms.interval import interval_axis
+from raabb.arith import Round, Slab
+
+
+def axis(ar, a):
+    s = interval_axis(ar, a, variant="robust")
+    inf = ar.is_inf(ar.convert(a.inv_dir, rnd=Round.DOWN))
+    return Slab(t_near=s.t_near, t_far=s.t_far, miss=ar.or_(s.miss, ar.and_(a.parallel, inf)))
+'''
+
+
+def test_a_parallel_axis_with_infinite_inverse_direction_is_in_the_theorem(tmp_path):
+    """Review finding: vectors accept 1/(+-0) = +-inf on a parallel axis, so the theorem
+    must cover it. A variant that misses exactly then (at E11M52 no finite binary64
+    converts to inf) is refuted with a replayed counterexample whose inv_dir is infinite."""
+    plugin = tmp_path / "infbug.py"
+    plugin.write_text(INF_ONLY_BUG)
+    v = _prove(algorithms.get(f"{plugin}:axis"), Format(11, 52))
+    _assert_replayed(v)
+    vec = v.counterexample.vectors
+    assert np.isinf(vec.inv_dir[vec.parallel]).any()
+    assert _prove("robust", Format(11, 52), use_cache=False).verdict == "proved"

@@ -78,12 +78,15 @@ class ABool(StrictValue):
 
 
 class AIn(StrictValue):
-    """A raw input: a finite real of the input format (``r``) and its sign bit."""
+    """A raw input: a finite real of the input format (``r``) and its sign bit, or (where
+    the theorem allows it: a parallel axis's inverse direction, 1/±0) an infinity."""
 
-    __slots__ = ("r", "neg")
+    __slots__ = ("r", "neg", "pinf", "ninf")
 
-    def __init__(self, r: Any, neg: Any) -> None:
+    def __init__(self, r: Any, neg: Any, pinf: Any = None, ninf: Any = None) -> None:
         self.r, self.neg = r, neg
+        self.pinf = _FALSE if pinf is None else pinf
+        self.ninf = _FALSE if ninf is None else ninf
 
 
 def rounding_model(fmt: Format, rnd: Round, x: Any, r: Any, pinf: Any, ninf: Any, *,
@@ -208,8 +211,9 @@ class AbstractArith(Arith):
                 r <= self._om, r >= -self._om)),
         ]
 
-    def fresh_input(self, what: str) -> AIn:
-        """A free input value of the input format (finite; its magnitude at most Omega_in)."""
+    def fresh_input(self, what: str, may_be_inf: Any = None) -> AIn:
+        """A free input value of the input format: finite, its magnitude at most Omega_in;
+        or, where the z3 boolean ``may_be_inf`` holds, also +inf or -inf."""
         n = self._name(what)
         r, neg = z3.Real(n), z3.Bool(n + "_neg")
         om = _q(self.inputs.max_finite)
@@ -219,7 +223,14 @@ class AbstractArith(Arith):
             q = _q(self.inputs.min_positive)
             # an input is zero or at least the input format's least positive value
             self.constraints.append(z3.Or(r == 0, r >= q, r <= -q))
-        return AIn(r, neg)
+        if may_be_inf is None:
+            return AIn(r, neg)
+        pinf, ninf = z3.Bool(n + "_pinf"), z3.Bool(n + "_ninf")
+        # an infinite input: its r is a don't-care fixed to 0, its sign bit is its sign
+        self.constraints += [z3.Not(z3.And(pinf, ninf)),
+                             z3.Implies(z3.Or(pinf, ninf), z3.And(may_be_inf, r == 0)),
+                             z3.Implies(pinf, z3.Not(neg)), z3.Implies(ninf, neg)]
+        return AIn(r, neg, pinf, ninf)
 
     def _rounded(self, x: Any, rnd: Round, *, flush: str, kind: str, zero_neg: Any,
                  guard: Any = _TRUE) -> AVal:
@@ -250,10 +261,14 @@ class AbstractArith(Arith):
     def convert(self, x: AIn, *, rnd: Round) -> AVal:
         if not isinstance(x, AIn):
             raise TypeError("convert() takes a raw input")
+        finite = z3.Not(z3.Or(x.pinf, x.ninf))
         if self.exact_inputs:
-            v = AVal(_FALSE, _FALSE, _FALSE, x.r, x.neg)   # exact: the input is a format value
-            return v
-        return self._rounded(x.r, rnd, flush=self.sem.ftz_convert, kind="convert", zero_neg=x.neg)
+            # exact: the input is a format value (and an infinity converts to itself)
+            return AVal(_FALSE, x.pinf, x.ninf, x.r, x.neg)
+        fin = self._rounded(x.r, rnd, flush=self.sem.ftz_convert, kind="convert", zero_neg=x.neg,
+                            guard=finite)
+        # IEEE §5.4.2: converting an infinity is exact, with no exception
+        return self._merge(_FALSE, finite, fin, x.pinf, x.ninf)
 
     def sub(self, a: AVal, b: AVal, *, rnd: Round) -> AVal:
         # IEEE §7.2: inf - inf of one sign is NaN; NaN propagates
