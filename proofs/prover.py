@@ -566,7 +566,9 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
     lemmas: list[LemmaResult] = []
     model = rounding_model_basis(fmt, sem)
 
-    def solve_here(q, name: str) -> tuple[str, float, z3.ModelRef | None]:
+    def solve_here(q, name: str) -> tuple[str, float, z3.ModelRef | None, str]:
+        """Solve an abstract query in this process; the second solver (if any) is asked
+        too, and a disagreement is an error, as for the worker queries."""
         s = abstract_solver()
         s.set(timeout=max(1, int(max(MIN_QUERY_SECONDS, deadline - time.monotonic()) * 1000)))
         s.add(*q.assertions)
@@ -574,7 +576,13 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
             _export({"export": export_smt2}, name, s.to_smt2())
         t = time.monotonic()
         st = _check(s)
-        return st, time.monotonic() - t, (s.model() if st == "violated" else None)
+        secs = time.monotonic() - t
+        other = _second(base, s, st, "abstract", name)
+        if other.get("disagreement"):
+            raise SolverError(f"z3 and {second_solver} disagree on {name} (z3: {st}, "
+                              f"{second_solver}: {other['second']}); no verdict",
+                              saved=[other["disagreement"]])
+        return st, secs, (s.model() if st == "violated" else None), other.get("second", "")
 
     contract = ""
     combine_rows: list[dict] = []
@@ -583,8 +591,8 @@ def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
     tasks: list[dict] = []
     if alg.decomposed:
         for c in ("weak", "strong"):
-            st, secs, m = solve_here(combine_query(alg, fmt, sem, c), f"C-{c}")
-            lemmas.append(LemmaResult(f"C[{c}]", "-", st, secs,
+            st, secs, m, other = solve_here(combine_query(alg, fmt, sem, c), f"C-{c}")
+            lemmas.append(LemmaResult(f"C[{c}]", "-", st, secs, second=other,
                                       detail="combine step, slabs meeting the contract"))
             if st == "proved":
                 contract = c

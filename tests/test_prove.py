@@ -471,3 +471,12 @@ def test_a_parallel_axis_with_infinite_inverse_direction_is_in_the_theorem(tmp_p
     vec = v.counterexample.vectors
     assert np.isinf(vec.inv_dir[vec.parallel]).any()
     assert _prove("robust", Format(11, 52), use_cache=False).verdict == "proved"
+
+
+def test_the_second_solver_is_asked_about_the_combine_lemma_too():
+    """Review finding: C was never sent to --solver; now every abstract query is."""
+    v = _prove("robust", Format(5, 3), use_cache=False, second_solver="cvc5", second_timeout=20.0)
+    assert v.verdict == "proved"
+    c = [lm for lm in v.lemmas if lm.lemma.startswith("C[")]
+    assert c and all(lm.second in (lm.status, "unknown") for lm in c)
+    assert any(lm.second == lm.status for lm in c)

@@ -107,9 +107,25 @@ def test_backend_conversion_keeps_its_direction_bit_precisely(e, p):
         assert r == z3.unsat, (fmt, rnd, r)
 
 
-def test_trust_predicate_matches_the_measured_boundary():
-    """Trusted well inside the measured region, untrusted at every measured failure."""
-    for e, p in [(5, 52), (5, 53), (4, 30), (3, 16), (2, 8)]:
+def test_trust_predicate_covers_every_measured_failure():
+    """Untrusted at every failure measured (conversion, and fp.mul at (5, 33), where the
+    prover's benchmark met a NaN z3 invented in X[nan-far] of robust E5M32); trusted for
+    the sorts the prover meets most: the standard formats and the wide rounding sorts."""
+    for e, p in [(5, 52), (5, 53), (4, 30), (3, 16), (2, 8), (5, 33), (3, 8), (2, 5)]:
         assert not z3_sort_trusted(e, p)
-    for e, p in [(5, 40), (6, 53), (8, 53), (11, 53), (11, 3), (5, 11), (8, 24)]:
+    for e, p in [(5, 11), (8, 8), (8, 24), (8, 53), (11, 53), (11, 3), (12, 55), (16, 120)]:
         assert z3_sort_trusted(e, p)
+
+
+def test_z3_multiplies_subnormals_wrongly_where_we_do_not_trust_it():
+    """The bench_prove failure, reduced: at FPSort(5, 33) z3 finds a product of two finite
+    values that is NaN -- impossible -- with a model its own evaluator rejects."""
+    srt = z3.FPSort(5, 33)
+    a, b = z3.FP("a", srt), z3.FP("b", srt)
+    s = z3.Solver()
+    s.set(timeout=60000)
+    s.add(z3.fpIsSubnormal(a), z3.fpIsSubnormal(b), z3.fpIsNaN(z3.fpMul(z3.RTP(), a, b)))
+    r = s.check()
+    if r == z3.sat:
+        assert z3.is_false(s.model().eval(z3.And(*s.assertions()), model_completion=True))
+    assert not z3_sort_trusted(5, 33)

@@ -21,10 +21,10 @@ Elsewhere it composes theory operations with explicit, documented steps:
 * **0 * inf := 0**: a mux on the operands' classes.
 * **z3's subnormals in sorts whose exponent is narrow for their precision** are wrong
   (measured, z3 4.13.4 to 5.5.0: ``fpToFP``, ``fp.mul``, ``fp.sub`` and even exact
-  widening of a subnormal of FPSort(5, 53), FPSort(4, 30), FPSort(3, 16), FPSort(2, 8)
-  give values the theory forbids -- bit-blasted models that z3's own evaluator rejects;
-  the normalised exponent of the smallest subnormal, emin - (p - 1), overflows the
-  bit-blaster's exponent word). Such formats (:func:`z3_sort_trusted` false, with a
+  widening of a subnormal of FPSort(5, 53), FPSort(4, 30), FPSort(3, 16), FPSort(2, 8),
+  and ``fp.mul`` of subnormals of FPSort(5, 33), give values the theory forbids --
+  bit-blasted models that z3's own evaluator rejects; the normalised exponent of the
+  smallest subnormal, or of a product of two, overflows the bit-blaster's exponent word). Such formats (:func:`z3_sort_trusted` false, with a
   margin) are never given to z3 as a sort: their values live in a sort with a wider
   exponent, and every operation takes the unbounded-exponent route of flush-to-zero
   with IEEE gradual underflow done explicitly: a tiny result is rounded to the
@@ -87,16 +87,19 @@ def _exact(v: Fraction, srt: z3.FPSortRef) -> Any:
 
 
 def z3_sort_trusted(e: int, p: int) -> bool:
-    """Whether z3's bit-blasting handles the subnormals of FPSort(e, p) correctly.
+    """Whether z3's bit-blasting can be trusted with the subnormals of FPSort(e, p).
 
-    Measured (tests/test_z3_backend.py, z3 4.13.4 .. 5.5.0): wrong from p >= 8 at e = 2,
-    p >= 16 at e = 3, p >= 30 at e = 4, p >= 52 at e = 5; right at (5, 48), (6, 53) and
-    beyond. The pattern is the smallest subnormal's normalised exponent emin - (p - 1)
-    leaving a (e + 2)-bit signed word; we demand 8 more than that, a margin of 4 or more
-    precision bits below every failure measured.
+    Measured (z3 4.13.4 .. 5.5.0; tests/test_z3_backend.py keeps the cases): conversion
+    is wrong from p >= 8 at e = 2, p >= 16 at e = 3, p >= 30 at e = 4, p >= 52 at e = 5,
+    i.e. once the least subnormal's normalised exponent emin - (p - 1) leaves an (e + 2)-bit
+    signed word; multiplication is wrong already at (5, 33) and (3, 8), where only the
+    *product* of two subnormals, exponent 2 (emin - (p - 1)), leaves it. So we demand that
+    the product fits, with 8 to spare. Directed-rounding queries on fp.mul at, e.g.,
+    (5, 15) or (4, 7) do not finish in 120 s, so the boundary inside this predicate is not
+    verified exhaustively: it is the measured pattern, applied with a margin.
     """
     emin = 2 - 2 ** (e - 1)
-    return (p - 1) - emin <= 2 ** (e + 1) - 8
+    return 2 * ((p - 1) - emin) <= 2 ** (e + 1) - 8
 
 
 class Z3FPArith(Arith):
