@@ -7,7 +7,7 @@ Measured in one run (2 cores; numbers are wall-clock seconds on this machine):
 * a cached re-proof (target <= 50 ms);
 * the time from a stop request to prove() returning (target <= 1 s).
 
-Usage: python benchmarks/bench_prove.py [--quick] [--json out.json]
+Usage: python benchmarks/bench_prove.py [--quick] [--every-m] [--only NAMES] [--json out.json]
 """
 
 from __future__ import annotations
@@ -47,7 +47,16 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="a few formats only")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--every-m", action="store_true",
+                    help="every M (1..23 and a spread to 52) for every semantics, not only "
+                    "the default one")
+    ap.add_argument("--only", default=None,
+                    help="comma-separated semantics names to run (default: all of "
+                    + ", ".join([*SEMANTICS, *FTZ_SEMANTICS]) + ")")
     args = ap.parse_args()
+    only = set(args.only.split(",")) if args.only else None
+    if only and not only <= {*SEMANTICS, *FTZ_SEMANTICS}:
+        ap.error(f"--only: unknown semantics {sorted(only - {*SEMANTICS, *FTZ_SEMANTICS})}")
     os.environ.setdefault("RAABB_CACHE", tempfile.mkdtemp(prefix="raabb-bench-cache-"))
     robust = algorithms.get("robust")
     rows = []
@@ -55,9 +64,12 @@ def main() -> int:
     full = subset if args.quick else list(range(1, 24)) + [28, 32, 36, 40, 44, 48, 52]
     for sub, sems in (("ieee", SEMANTICS), ("ftz", FTZ_SEMANTICS)):
         for sname, sem in sems.items():
+            if only and sname not in only:
+                continue
             for e in (5, 8, 11):
-                # every M for the default semantics, a spread for the others
-                for m in (full if sname == "default" else subset):
+                # every M for the default semantics (all of them with --every-m), a spread
+                # for the others
+                for m in (full if sname == "default" or args.every_m else subset):
                     fmt = Format(e, m, sub)
                     v, secs = timed_prove(robust, fmt, sem)
                     rows.append({"algorithm": "robust", "format": fmt.name, "semantics": sname,
