@@ -167,7 +167,9 @@ def valid_inputs(vectors: Vectors, inputs: Format) -> np.ndarray:
     ok = np.ones(len(vectors), dtype=bool)
     for f in ("origin", "inv_dir", "box_min", "box_max"):
         a = getattr(vectors, f)
-        fine = np.isfinite(a) | (np.isinf(a) & vectors.parallel) if f == "inv_dir" else np.isfinite(a)
+        fine = np.isfinite(a)
+        if f == "inv_dir":
+            fine |= np.isinf(a) & vectors.parallel
         ok &= fine.all(axis=1)
     ok &= (vectors.box_min <= vectors.box_max).all(axis=1)
     ok &= ((vectors.inv_dir != 0) | vectors.parallel).all(axis=1)

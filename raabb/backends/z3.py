@@ -24,13 +24,13 @@ Elsewhere it composes theory operations with explicit, documented steps:
   widening of a subnormal of FPSort(5, 53), FPSort(4, 30), FPSort(3, 16), FPSort(2, 8),
   and ``fp.mul`` of subnormals of FPSort(5, 33), give values the theory forbids --
   bit-blasted models that z3's own evaluator rejects; the normalised exponent of the
-  smallest subnormal, or of a product of two, overflows the bit-blaster's exponent word). Such formats (:func:`z3_sort_trusted` false, with a
-  margin) are never given to z3 as a sort: their values live in a sort with a wider
-  exponent, and every operation takes the unbounded-exponent route of flush-to-zero
-  with IEEE gradual underflow done explicitly: a tiny result is rounded to the
-  subnormal grid as q * roundToIntegral(x / q), q the least subnormal (scaling by a
-  power of two is exact there). ``tests/test_z3_backend.py`` holds the z3 bug and the
-  workaround side by side.
+  smallest subnormal, or of a product of two, overflows the bit-blaster's exponent word).
+  Such formats (:func:`z3_sort_trusted` false, with a margin) are never given to z3 as a
+  sort: their values live in a sort with a wider exponent, and every operation takes the
+  unbounded-exponent route of flush-to-zero with IEEE gradual underflow done explicitly:
+  a tiny result is rounded to the subnormal grid as q * roundToIntegral(x / q), q the
+  least subnormal (scaling by a power of two is exact there). ``tests/test_z3_backend.py``
+  holds the z3 bug and the workaround side by side.
 
 Every operation, composed or not, is checked against the gmpy2 model on concrete values
 (tests/test_z3_backend.py); the prover uses this backend for its bit-precise
