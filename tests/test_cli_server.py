@@ -26,7 +26,10 @@ def served(tmp_path_factory):
 def _normalise(text: str) -> str:
     """Drop what differs between two runs of one proof: timings and the cache marker."""
     text = re.sub(r"\d+\.\d+ s", "T s", text)
-    text = re.sub(r"\d\.\d+e\+\d+", "RATE", text)   # tests/s (false-hit rates are < 1)
+    text = re.sub(r"\d(\.\d+)?e\+\d+", "RATE", text)   # tests/s (false-hit rates are < 1)
+    # a table column is as wide as its widest cell, and tests/s varies in width
+    # ("9.87e+05" or "1.2e+06"; a clean-clone run met both): compare up to padding
+    text = re.sub(r"-{2,}", "--", re.sub(r" {2,}", "  ", text))
     return text.replace(", cached", "")
 
 
