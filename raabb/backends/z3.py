@@ -21,7 +21,7 @@ Elsewhere it composes theory operations with explicit, documented steps:
 * **0 * inf := 0**: a mux on the operands' classes.
 * **z3's subnormals in sorts whose exponent is narrow for their precision** are wrong
   (measured, z3 4.13.4 to 5.5.0: ``fpToFP``, ``fp.mul``, ``fp.sub`` and even exact
-  widening of a subnormal of FPSort(5, 53), FPSort(4, 30), FPSort(3, 16), FPSort(2, 8),
+  widen-and-narrow round trips of a subnormal: FPSort(5, 53), (4, 30), (3, 16), (2, 8),
   and ``fp.mul`` of subnormals of FPSort(5, 33), give values the theory forbids --
   bit-blasted models that z3's own evaluator rejects; the normalised exponent of the
   smallest subnormal, or of a product of two, overflows the bit-blaster's exponent word).
