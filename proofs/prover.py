@@ -220,13 +220,20 @@ def _second(task: dict, solver: z3.Solver, status: str, kind: str, name: str) ->
                                   kind=kind)
     out = {"second": answer, "second_seconds": time.monotonic() - t0}
     if answer != "unknown" and answer != status:
-        d = pathlib.Path(task.get("export") or tempfile.mkdtemp(prefix="raabb-disagreement-"))
-        d.mkdir(parents=True, exist_ok=True)
+        d = _evidence_dir(task, "raabb-disagreement-")
         path = d / f"{name}.{other}.smt2"
         path.write_text(text)
         (d / f"{name}.z3.smt2").write_text(solver.to_smt2())
         out["disagreement"] = str(path)
     return out
+
+
+def _evidence_dir(task: dict, prefix: str) -> pathlib.Path:
+    """Where queries a SolverError points to are kept: the --export-smt2 directory, else a
+    fresh temporary one."""
+    d = pathlib.Path(task.get("export") or tempfile.mkdtemp(prefix=prefix))
+    d.mkdir(parents=True, exist_ok=True)
+    return d
 
 
 def _export(task: dict, name: str, text: str) -> None:
@@ -325,9 +332,7 @@ def _solve_cross(task: dict, t0: float) -> dict:
         # raabb/backends/z3.py); a model failing either is a solver bug, not a witness
         holds = z3.is_true(m.eval(z3.And(*s.assertions()), model_completion=True))
         if not (holds and _cross_replays(task, goal, out["witness"])):
-            d = pathlib.Path(task.get("export") or tempfile.mkdtemp(prefix="raabb-bad-model-"))
-            d.mkdir(parents=True, exist_ok=True)
-            path = d / f"X-{goal}.z3.smt2"
+            path = _evidence_dir(task, "raabb-bad-model-") / f"X-{goal}.z3.smt2"
             path.write_text(s.to_smt2())
             out["bad_model"] = str(path)
             out["detail"] = ("z3's model fails replay ("
@@ -397,9 +402,9 @@ def algorithm_key(alg: Algorithm) -> str | None:
     return h.hexdigest()
 
 
-def cache_key(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, options: dict) -> str:
-    """The cache entry's name; only for algorithms with an algorithm_key."""
-    blob = json.dumps({"alg": algorithm_key(alg), "fmt": fmt.as_dict(),
+def cache_key(alg_key: str, fmt: Format, sem: Semantics, inputs: Format, options: dict) -> str:
+    """The cache entry's name, for an algorithm whose algorithm_key is alg_key."""
+    blob = json.dumps({"alg": alg_key, "fmt": fmt.as_dict(),
                        "sem": sem.relevant(fmt), "inputs": inputs.as_dict(), "options": options,
                        "solver": solver_version(), "code": _prover_code_hash()},
                       sort_keys=True)
@@ -408,18 +413,24 @@ def cache_key(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, optio
 
 def _cache_path(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, *,
                 crosscheck: float, second_solver: str | None) -> pathlib.Path | None:
-    if algorithm_key(alg) is None:
+    alg_key = algorithm_key(alg)
+    if alg_key is None:
         return None                                    # an unidentifiable definition
     options = {"crosscheck": crosscheck > 0, "second_solver": second_solver}
-    return cache_dir() / f"{cache_key(alg, fmt, sem, inputs, options)}.json"
+    return cache_dir() / f"{cache_key(alg_key, fmt, sem, inputs, options)}.json"
 
 
 def cached(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
            inputs: Format = FLOAT64, *, crosscheck: float = 2.0,
            second_solver: str | None = None) -> "Verdict | None":
     """The verdict prove() would return from its cache, or None (no entry, or unreadable)."""
-    t0 = time.monotonic()
     path = _cache_path(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver)
+    return _read_cache(path, alg, fmt, sem, inputs)
+
+
+def _read_cache(path: pathlib.Path | None, alg: Algorithm, fmt: Format, sem: Semantics,
+                inputs: Format) -> "Verdict | None":
+    t0 = time.monotonic()
     if path is None:
         return None
     try:
@@ -519,7 +530,7 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
     deadline = t_start + timeout
     cpath = _cache_path(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver)
     if use_cache:
-        v = cached(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver)
+        v = _read_cache(cpath, alg, fmt, sem, inputs)
         if v is not None:
             return v
     verdict = _prove_uncached(alg, fmt, sem, inputs, deadline=deadline, jobs=jobs,
