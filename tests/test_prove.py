@@ -353,7 +353,7 @@ def test_plugin_algorithm_is_proved_from_a_file(tmp_path):
 # --- a second solver ----------------------------------------------------------------------------
 def test_bitwuzla_agrees_on_the_bit_precise_cross_checks():
     """With --solver bitwuzla every cross-check z3 answered is asked again; they agree."""
-    v = _prove("robust", Format(5, 3), crosscheck=2.0, use_cache=False,
+    v = _prove("robust", Format(5, 3), crosscheck=20.0, use_cache=False,
                second_solver="bitwuzla", second_timeout=20.0)
     assert v.verdict == "proved"
     asked = [lm for lm in v.lemmas if lm.second]
@@ -391,18 +391,30 @@ def test_a_cross_check_model_that_fails_replay_is_an_error(monkeypatch, tmp_path
     from raabb.errors import SolverError
 
     monkeypatch.setattr(prover, "_cross_replays", lambda task, goal, w: False)
+    # only the cross-check that is reachable, with a box it cannot run out of on a loaded
+    # machine: interval under propagate, X[nan-near] (0 * inf on an alive axis)
+    monkeypatch.setattr(prover, "CROSS_GOALS", ("nan-near",))
     with pytest.raises(SolverError, match="fails replay") as e:
-        # interval under propagate: X[nan-near] is reachable (0 * inf on an alive axis)
-        _prove("interval", Format(8, 23), PROPAGATE, crosscheck=5.0, use_cache=False,
+        _prove("interval", Format(8, 23), PROPAGATE, crosscheck=120.0, use_cache=False,
                export_smt2=str(tmp_path / "q"))
     assert e.value.saved and all(pathlib.Path(p).is_file() for p in e.value.saved)
 
 
 def test_genuine_cross_check_models_replay_through_gmpy2():
-    """The real replay accepts the models z3 gives where the special value is reachable."""
-    v = _prove("interval", Format(8, 23), PROPAGATE, crosscheck=5.0, use_cache=False)
-    assert v.verdict == "counterexample"
-    assert any(lm.lemma.startswith("X[") and lm.status == "violated" for lm in v.lemmas)
+    """The real replay accepts the models z3 gives where the special value is reachable:
+    interval under propagate, X[nan-near] (0 * inf on an alive axis). The query is solved
+    on its own with a generous time box (inside a whole proof its 5 s box once ran out on
+    a loaded machine, which made this test fail for a reason it is not about)."""
+    import time as _time
+
+    from proofs import prover
+
+    task = dict(alg=algorithms.get("interval"), fmt=Format(8, 23), sem=PROPAGATE,
+                inputs=FLOAT64, goal="nan-near", timeout=120.0)
+    out = prover._solve_cross(task, _time.monotonic())
+    assert out["status"] == "violated", out
+    assert "bad_model" not in out
+    assert prover._cross_replays(task, "nan-near", out["witness"])
 
 
 def test_an_input_format_z3_mishandles_skips_only_the_cross_checks():
