@@ -95,7 +95,7 @@ def _table(rows: list[dict]) -> str:
     """The text table of sweep/check rows."""
     head = ["algorithm", "format", "n", "true hits", "true misses", "false hits",
             "false-hit rate [95% CI]", "false misses", "tests/s", "cvt/add/mul", "LUTs",
-            "period ns"]
+            "period ns", "ECP5 LUTs"]
     body = []
     for r in rows:
         fmt = Format(r["exp_bits"], r["frac_bits"], r["subnormals"]).name
@@ -105,9 +105,10 @@ def _table(rows: list[dict]) -> str:
                      f"{tps:.3g}" if tps else "-",
                      f"{r['ops_convert']}/{r['ops_add_sub']}/{r['ops_mul']}",
                      "-" if r["slice_luts"] is None else str(r["slice_luts"]),
-                     "-" if r["min_period_ns"] is None else f"{r['min_period_ns']:.3f}"])
+                     "-" if r["min_period_ns"] is None else f"{r['min_period_ns']:.3f}",
+                     "-" if r.get("ecp5_luts") is None else str(r["ecp5_luts"])])
     widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(head)]
-    right = {2, 3, 4, 5, 7, 8, 10, 11}
+    right = {2, 3, 4, 5, 7, 8, 10, 11, 12}
 
     def line(cells: list[str]) -> str:
         return "  ".join(c.rjust(w) if i in right else c.ljust(w)

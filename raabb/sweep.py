@@ -40,6 +40,11 @@ algorithm), in the order formats x algorithms were given.
 ``slice_luts``,         for E = 11 and the authors' design (``interval``,
 ``slice_registers``,    ``interval-as-printed``): the authors' RTL synthesis estimate at
 ``min_period_ns``       that wF (``raabb/data/``); null otherwise or where not measured
+``ecp5_luts``,          raabb's own synthesis of this design at this format (Lattice ECP5,
+``ecp5_ffs``,           yosys; ``raabb rtl cost``): LUT4s + 2 per carry cell, flip-flops,
+``ecp5_dsps``,          MULT18X18D blocks, and nextpnr's fmax where placed. From the table
+``ecp5_fmax_mhz``       that ships in ``raabb/data/rtl_cost_ecp5.json`` (narrow FloPoCo
+                        ports, combinational); null where it has no record
 =====================  ===============================================================
 
 Timing fields (``seconds``, ``tests_per_second``) vary run to run; every other field is
@@ -53,6 +58,7 @@ import csv
 import dataclasses
 import functools
 import importlib.resources
+import json
 import math
 import pathlib
 import time
@@ -92,6 +98,10 @@ RTL_ALGORITHMS = ("interval", "interval-as-printed")
 #: the device of the synthesis rows used (every width has one; wF = 52 also has a 7z010 row)
 RTL_DEVICE = "7z020clg484-3"
 RTL_FIELDS = ("slice_luts", "slice_registers", "min_period_ns")
+#: raabb's own ECP5 synthesis (``raabb/data/rtl_cost_ecp5.json``), by row field: record field
+ECP5_FIELDS = {"ecp5_luts": "luts", "ecp5_ffs": "ffs", "ecp5_dsps": "dsps",
+               "ecp5_fmax_mhz": "fmax_mhz"}
+ECP5_TABLE = "data/rtl_cost_ecp5.json"        # = raabb.hdl.cost.SHIPPED
 OP_FIELDS = tuple(f"ops_{k}" for k in OP_KINDS) + ("ops_fp",)
 
 
@@ -131,13 +141,34 @@ def synthesis() -> dict[int, dict[str, float | int | None]]:
     return out
 
 
+@functools.cache
+def ecp5_records() -> tuple[dict[str, Any], ...]:
+    """The ECP5 cost records that ship with raabb (``benchmarks/bench_rtl.py --table`` writes
+    them; :func:`raabb.hdl.cost.shipped_costs` reads the same file). Read as plain JSON, so
+    the sweep needs neither Amaranth nor yosys."""
+    try:
+        text = importlib.resources.files("raabb").joinpath(ECP5_TABLE).read_text()
+    except FileNotFoundError:
+        return ()
+    return tuple(json.loads(text).get("records", []))
+
+
+@functools.cache
+def _ecp5_by_key() -> dict[tuple, dict[str, Any]]:
+    return {(r["algorithm"], r["exp_bits"], r["frac_bits"], r["subnormals"]): r
+            for r in ecp5_records()}
+
+
 def rtl_costs(alg_name: str, fmt: Format) -> dict[str, Any]:
-    """The RTL cost fields of a row (all None unless E = 11 and the authors' design)."""
+    """The RTL cost fields of a row: the authors' synthesis (None unless E = 11 and the
+    authors' design) and raabb's ECP5 synthesis (None where the shipped table has no record
+    of this design at this format)."""
+    out: dict[str, Any] = dict.fromkeys(RTL_FIELDS)
     if fmt.exp_bits == 11 and alg_name in RTL_ALGORITHMS:
-        got = synthesis().get(fmt.frac_bits)
-        if got:
-            return dict(got)
-    return dict.fromkeys(RTL_FIELDS)
+        out.update(synthesis().get(fmt.frac_bits) or {})
+    rec = _ecp5_by_key().get((alg_name, fmt.exp_bits, fmt.frac_bits, fmt.subnormals), {})
+    out.update({f: rec.get(k) for f, k in ECP5_FIELDS.items()})
+    return out
 
 
 def plan_bounds(widths: Sequence[int], *, min_remaining: int = 3) -> list[int]:
@@ -201,7 +232,7 @@ class Row:
         d.update({f"ops_{k}": self.ops.get(k) for k in OP_KINDS})
         d["ops_fp"] = (sum(self.ops[k] for k in ("convert", "add_sub", "mul"))
                        if self.ops else None)
-        d.update({f: self.rtl.get(f) for f in RTL_FIELDS})
+        d.update({f: self.rtl.get(f) for f in (*RTL_FIELDS, *ECP5_FIELDS)})
         return d
 
 

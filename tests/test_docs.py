@@ -53,7 +53,7 @@ def test_sweep_json_row_fields_are_documented():
     assert r.exit_code == 0, r.output
     doc = json.loads(r.output)
     sweep = _section("## `raabb sweep --json`")
-    named = set(re.findall(r"`([a-z_]+)", sweep))
+    named = set(re.findall(r"`([a-z0-9_]+)", sweep))
     row = doc["rows"][0]
     missing = {k for k in row if k not in named and not (k.startswith("ops_") and "ops_" in named)}
     assert not missing, missing

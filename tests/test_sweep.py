@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import pathlib
 
 import numpy as np
+
 import pytest
 
 from raabb import algorithms
@@ -147,7 +149,8 @@ def test_stop_inside_a_chunk_is_prompt():
 REQUIRED = ("algorithm", "exp_bits", "frac_bits", "subnormals", "n", "true_hits", "true_misses",
             "false_hits", "false_misses", "false_hit_rate", "false_hit_rate_lo",
             "false_hit_rate_hi", "tests_per_second", "ops_add_sub", "ops_mul", "ops_compare",
-            "slice_luts", "slice_registers", "min_period_ns")
+            "slice_luts", "slice_registers", "min_period_ns", "ecp5_luts", "ecp5_ffs",
+            "ecp5_dsps", "ecp5_fmax_mhz")
 
 
 def test_json_object_has_the_documented_fields():
@@ -170,11 +173,30 @@ def test_json_object_has_the_documented_fields():
 def test_rtl_data_join():
     """E = 11 rows of the authors' design get the 7z020 synthesis numbers; others none."""
     assert S.rtl_costs("interval", Format(11, 52))["slice_luts"] == 46162
-    assert S.rtl_costs("interval", Format(11, 1)) == {"slice_luts": 4764, "slice_registers": 3309,
-                                                      "min_period_ns": 2.931}
+    assert {k: S.rtl_costs("interval", Format(11, 1))[k] for k in S.RTL_FIELDS} == {
+        "slice_luts": 4764, "slice_registers": 3309,
+        "min_period_ns": 2.931}
     assert S.rtl_costs("interval", Format(11, 30))["slice_luts"] is None     # not synthesised
     assert S.rtl_costs("naive", Format(11, 10))["slice_luts"] is None
     assert S.rtl_costs("interval", Format(8, 10))["slice_luts"] is None
+
+
+def test_ecp5_join():
+    """Rows get raabb's own ECP5 synthesis wherever the shipped table has the design at the
+    format (every design, not only the authors'), and null where it has none."""
+    import json
+
+    recs = json.loads((pathlib.Path(S.__file__).parent / S.ECP5_TABLE).read_text())["records"]
+    assert recs, "the shipped ECP5 table is empty"
+    for r in recs:
+        got = S.rtl_costs(r["algorithm"], Format(r["exp_bits"], r["frac_bits"], r["subnormals"]))
+        assert got["ecp5_luts"] == r["luts"] > 0 and got["ecp5_dsps"] == r["dsps"]
+        assert got["ecp5_ffs"] == r["ffs"]
+    assert S.rtl_costs("interval", Format(8, 10))["ecp5_luts"] is None     # E = 8: not built
+    res = S.run_sweep([Format(11, 1)], ["naive"], "uniform", 500, 1)
+    row = res.rows[0].as_dict()
+    want = next(r for r in recs if (r["algorithm"], r["frac_bits"]) == ("naive", 1))
+    assert row["ecp5_luts"] == want["luts"] and row["slice_luts"] is None
 
 
 def test_wilson_interval():

@@ -33,7 +33,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
-import importlib.resources
 import json
 import os
 import pathlib
@@ -54,6 +53,7 @@ FAMILIES = ("ecp5",)
 ECP5_DEVICE = "85k"
 ECP5_PACKAGE = "CABGA381"
 CACHE_DIR = pathlib.Path(os.environ.get("RAABB_CACHE", ".raabb-cache")) / "rtl-cost"
+#: the shipped table (under the raabb package), as raabb.sweep reads it
 SHIPPED = "data/rtl_cost_ecp5.json"
 #: the synthesis script: yosys' ECP5 flow (synth_ecp5, i.e. synth_lattice -family ecp5)
 #: with its LUT mapping step done by the classic ``abc -lut 4`` instead of ``abc9``.
@@ -299,14 +299,10 @@ def cost_table(specs: Iterable, *, jobs: int = 1, place: bool = False,
     return [results[i] for i in range(len(specs))]
 
 
-@functools.cache
 def _shipped() -> tuple[CostRecord, ...]:
-    try:
-        text = importlib.resources.files("raabb").joinpath(SHIPPED).read_text()
-    except FileNotFoundError:
-        return ()
-    doc = json.loads(text)
-    return tuple(CostRecord.from_dict(r) for r in doc.get("records", []))
+    from raabb.sweep import ecp5_records       # one reader of the shipped table
+
+    return tuple(CostRecord.from_dict(r) for r in ecp5_records())
 
 
 def shipped_costs() -> dict[tuple, CostRecord]:
