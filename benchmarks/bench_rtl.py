@@ -19,6 +19,7 @@ import argparse
 import json
 import os
 import pathlib
+import resource
 import sys
 import tempfile
 import time
@@ -34,15 +35,23 @@ from raabb.hdl import cost, design, sim, verify  # noqa: E402
 
 def bench_emit(fmt: Format, alg: str) -> dict:
     spec = design.DesignSpec(algorithms.get(alg), fmt, Semantics(), "flopoco", "wide", 0)
+    load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         c0 = time.process_time()
+        k0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         doc = design.emit(spec, tmp)
         wall = time.perf_counter() - t0
+        k1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         size = (pathlib.Path(tmp) / doc["verilog"]).stat().st_size
+    parent = time.process_time() - c0
+    child = (k1.ru_utime + k1.ru_stime) - (k0.ru_utime + k0.ru_stime)
+    # on a shared machine the wall time is the load's; the CPU time (this process's
+    # Amaranth netlist plus yosys in its child) is what one free core would take
     return {"what": f"raabb rtl emit {alg} {fmt.name} (wide FloPoCo ports)", "seconds": wall,
-            "parent_cpu_seconds": time.process_time() - c0, "verilog_bytes": size,
-            "target_seconds": 30, "met": wall < 30}
+            "parent_cpu_seconds": parent, "yosys_cpu_seconds": child,
+            "cpu_seconds": parent + child, "verilog_bytes": size, "load_before": load0,
+            "load_after": os.getloadavg(), "target_seconds": 30, "met": wall < 30}
 
 
 def bench_sim(fmt: Format, alg: str, n: int, simulator: str) -> dict:
