@@ -22,6 +22,13 @@ The **minimal basis** every backend implements:
 ``const_bool(b)``         a boolean constant
 ========================  ==========================================================
 
+One optional unit, for designs that need the ray's direction (``woo``):
+``convert_recip(x, rnd=)`` is the reciprocal of an input, 1/x rounded to the input format
+in direction ``rnd`` (a per-ray precomputation, as the authors' 53-bit ``mpfr_div`` of
+``Fast_Ray_Box_Intersection.c``) and then converted to the format in the same direction.
+The gmpy2, numpy, z3 FP, z3 reals (abstract) and counting backends build it; the others
+(bounds, RTL) raise :class:`~raabb.errors.InvalidParameter` naming the algorithm.
+
 Sugar is defined once, here: ``gt``, ``ge``, ``eq``, ``add``, ``abs``, ``is_finite``,
 ``min``, ``max`` (whose NaN behaviour is the named hardware semantics
 ``Semantics.nan_minmax``), ``all_``, ``any_``. A backend may override sugar for speed only;
@@ -42,7 +49,7 @@ import enum
 from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
 
-from raabb.errors import AlgorithmStyleError
+from raabb.errors import AlgorithmStyleError, InvalidParameter
 from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
 
 
@@ -173,6 +180,18 @@ class Arith(abc.ABC):
 
     @abc.abstractmethod
     def not_(self, p: Any) -> Any: ...
+
+    def convert_recip(self, x: Any, *, rnd: Round) -> Any:
+        """1/x of an input (the ray direction from ``inv_dir``): rounded to the input format
+        in direction ``rnd``, then converted to the format in ``rnd``. Directed roundings
+        compose on nested grids, so with IEEE subnormals and the format inside the input
+        format this is the one rounding RTN/RTP_F(1/x). 1/±0 = ±inf, 1/±inf = ±0.
+
+        Optional: a backend without a reciprocal converter raises InvalidParameter."""
+        raise InvalidParameter(
+            "--algorithm", "a design the " + self.NAME + " backend can build (it has no "
+            "reciprocal converter, convert_recip, which the ray-direction designs such as "
+            "woo need)", "a design using convert_recip")
 
     @abc.abstractmethod
     def const(self, value: float) -> Any:
@@ -457,7 +476,7 @@ def _decision(alg: Algorithm, ar: Arith, out: Any, what: str) -> Any:
 
 
 #: every method an algorithm may call: the basis, the sugar and the trace marker
-INTERFACE = ("convert", "sub", "mul", "neg", "lt", "le", "select", "is_nan", "is_inf",
+INTERFACE = ("convert", "convert_recip", "sub", "mul", "neg", "lt", "le", "select", "is_nan", "is_inf",
              "is_zero", "sign_bit", "and_", "or_", "not_", "const", "const_bool", "note",
              *SUGAR)
 

@@ -27,6 +27,7 @@ from raabb.algorithms import ize as _ize
 from raabb.algorithms import naive as _naive
 from raabb.algorithms import pbrt as _pbrt
 from raabb.algorithms import williams as _williams
+from raabb.algorithms import woo as _woo
 from raabb.arith import Algorithm
 from raabb.errors import InvalidParameter, PluginError
 
@@ -80,6 +81,12 @@ BUILTINS: dict[str, Algorithm] = {
                                "3 ulps toward near/far, tiny directions clamped",
                                source_key=_source_key(_embree, _ize, _williams),
                                width_independent=False),
+    # whole test (not per-axis decomposable); width_independent=False: the sweep's width
+    # bound (raabb/backends/bounds.py) has no reciprocal converter
+    "woo": Algorithm(name="woo", whole=_woo.woo,
+                     summary="Woo's candidate planes (Graphics Gems 1990) on intervals, as "
+                     "the authors' Fast_Ray_Box_Intersection.c, made sound",
+                     source_key=_source_key(_woo, _interval), width_independent=False),
 }
 
 

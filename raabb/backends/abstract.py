@@ -552,6 +552,18 @@ class AbstractArith(Arith):
         # IEEE §5.4.2: converting an infinity is exact, with no exception
         return self._merge(_FALSE, finite, fin, x.pinf, x.ninf)
 
+    def convert_recip(self, x: AIn, *, rnd: Round) -> AVal:
+        # (woo's ray direction) one rounding of the exact 1/x, as convert(): the two
+        # directed roundings of the engines (to the input format, then to the format)
+        # compose into one when the format lies inside the input format; an infinite
+        # input (a parallel axis) gives an unconstrained value (its designs ignore it)
+        if not isinstance(x, AIn):
+            raise TypeError("convert_recip() takes a raw input")
+        finite = z3.Not(z3.Or(x.pinf, x.ninf))
+        fin = self._rounded(1 / x.r, rnd, flush=self.sem.ftz_convert, kind="convert",
+                            zero_neg=x.neg, guard=finite)
+        return self._merge(_FALSE, finite, fin, _FALSE, _FALSE)
+
     def sub(self, a: AVal, b: AVal, *, rnd: Round) -> AVal:
         # IEEE §7.2: inf - inf of one sign is NaN; NaN propagates
         nan = z3.Or(a.nan, b.nan, z3.And(a.pinf, b.pinf), z3.And(a.ninf, b.ninf))

@@ -68,6 +68,11 @@ class CountArith(Arith):
     def convert(self, x: Any, *, rnd: Round) -> CVal:
         return self._op("convert", CVal())
 
+    def convert_recip(self, x: Any, *, rnd: Round) -> CVal:
+        # the reciprocal itself is a per-ray precomputation, outside the box unit (as
+        # inv_dir is for every design); the unit converts it: one converter
+        return self._op("convert", CVal())
+
     def sub(self, a: Any, b: Any, *, rnd: Round) -> CVal:
         return self._op("sub", CVal())
 

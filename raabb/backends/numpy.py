@@ -769,6 +769,15 @@ class NumpyArith(Arith):
             out = _as_result(_k_directed(g, bs, neg_mask, rnd))
         return _fix(out, hard, lambda v: _general_convert(g, v, rnd, self._fd_cvt), a), bounds
 
+    def convert_recip(self, x: NIn, *, rnd: Round) -> NVal:
+        if not isinstance(x, NIn):
+            raise TypeError("convert_recip() takes a raw input (ar.input(x)), not a format value")
+        key = ("recip", rnd, self.inputs)
+        r = x._cache.get(key)
+        if r is None:
+            r = x._cache[key] = NIn(recip_input(x.a, rnd, self.inputs))
+        return self.convert(r, rnd=rnd)
+
     # --- sub --------------------------------------------------------------------------------
     def sub(self, a: NVal, b: NVal, *, rnd: Round) -> NVal:
         g, x, y = self._g, a.a, b.a
@@ -1092,3 +1101,50 @@ def _zero_tie(out: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 __all__ = ["NBool", "NIn", "NVal", "NumpyArith", "tune_allocator"]
+
+
+#: |x| inside [2^-RECIP_SAFE, 2^RECIP_SAFE]: Dekker's product of x and 1/x neither
+#: overflows in a split nor underflows in a partial product, and 1/x is normal
+RECIP_SAFE = 990
+
+
+def recip_input(x: np.ndarray, rnd: Round, inputs: Format = FLOAT64) -> np.ndarray:
+    """1/x rounded once to the input format in direction ``rnd``, bit-exact with
+    :func:`raabb.backends.mpfr.recip_input`.
+
+    binary64: q = fl(1/x) (round to nearest), and the sign of the exact 1/x - q is that of
+    (1 - x q) x, where x q = p + e exactly (Dekker) and 1 - p is exact (Sterbenz: p is
+    within an ulp of 1), so fl((1 - p) - e) has the sign of 1 - x q (a difference of
+    binary64 values is zero only if exact). A directed result is q, or its neighbour on
+    the side of the exact value when q is on the wrong side. Lanes outside the safe range
+    (tiny, huge, zero, infinite or NaN x) go through the gmpy2 model. A narrower input
+    format (``--inputs float32``): the directed binary64 result is rounded again in the
+    same direction (directed roundings compose on nested grids); round-to-nearest would
+    round twice, so it is computed by the model, lane by lane.
+    """
+    from raabb.backends import mpfr
+    x = np.asarray(x, dtype=F64)
+    shape = x.shape
+    x = x.reshape(-1)
+    binary64 = inputs.exp_bits == 11 and inputs.frac_bits == 52 and not inputs.ftz
+    with np.errstate(all="ignore"):
+        q = 1.0 / x
+        ax = np.abs(x)
+        ok = (ax >= 2.0 ** -RECIP_SAFE) & (ax <= 2.0 ** RECIP_SAFE)
+        if not binary64 and rnd is NEAREST:
+            ok[:] = False
+        p, e = two_prod(np.where(ok, x, 1.0), np.where(ok, q, 1.0))
+        res = (1.0 - p) - e                     # sign of 1 - x q
+        above = np.where(x > 0, res < 0, res > 0)   # the exact 1/x is below q
+        below = np.where(x > 0, res > 0, res < 0)   # the exact 1/x is above q
+        if rnd is Round.UP:
+            out = np.where(below, np.nextafter(q, np.inf), q)
+        elif rnd is Round.DOWN:
+            out = np.where(above, np.nextafter(q, -np.inf), q)
+        else:
+            out = q
+    if not binary64 and rnd is not NEAREST:
+        out = _general_convert(_grid(inputs), out, rnd, False)
+    for i in np.flatnonzero(~ok):
+        out[i] = mpfr.recip_input(float(x[i]), rnd, inputs)
+    return out.reshape(shape)

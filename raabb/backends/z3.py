@@ -328,6 +328,15 @@ class Z3FPArith(Arith):
             return ZVal(self._phase1(x.t, rnd))
         return ZVal(self._rounded("convert", rnd, (x.t,), self.sem.ftz_convert))
 
+    def convert_recip(self, x: ZIn, *, rnd: Round) -> ZVal:
+        if not isinstance(x, ZIn):
+            raise TypeError("convert_recip() takes a raw input")
+        # 1/x in the input sort, rounded once in rnd (IEEE division: 1/±0 = ±inf,
+        # 1/±inf = ±0), then the converter in the same direction
+        mode = {Round.UP: z3.RTP(), Round.DOWN: z3.RTN(), Round.NEAREST: z3.RNE()}[rnd]
+        r = z3.fpDiv(mode, z3.FPVal(1.0, self.in_sort), x.t)
+        return self.convert(ZIn(r), rnd=rnd)
+
     def sub(self, a: ZVal, b: ZVal, *, rnd: Round) -> ZVal:
         r = self._rounded("sub", rnd, (a.t, b.t), self.sem.ftz_ops)
         if self.sem.zero_sign == "rne" and rnd is Round.DOWN:
