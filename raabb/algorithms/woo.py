@@ -93,11 +93,13 @@ class _Ops:
         self.flush_ops = plain and ar.sem.ftz_ops == "zero"
         self.clamp = ar.sem.overflow == "inf"
 
-    def _overflow(self, v: Any, rnd: Round, finite: Any) -> Any:
-        """overflow="inf": RTN to +inf (RTP to -inf) from finite operands -> +Omega (-Omega)."""
+    def _overflow(self, v: Any, rnd: Round, *operands: Any) -> Any:
+        """overflow="inf": RTN to +inf (RTP to -inf) from finite operands -> +Omega (-Omega)
+        (no operands: a converted input, finite on a non-parallel axis)."""
         ar = self.ar
         if not self.clamp:
             return v
+        finite = ar.all_(*(ar.is_finite(x) for x in operands))
         om = ar.const(float(ar.fmt.max_finite))
         if rnd is D:
             bad = ar.and_(finite, ar.and_(ar.is_inf(v), ar.not_(ar.sign_bit(v))))
@@ -108,14 +110,13 @@ class _Ops:
     def cvt(self, x: Any, rnd: Round, *, recip: bool = False) -> Any:
         ar = self.ar
         v = ar.convert_recip(x, rnd=rnd) if recip else ar.convert(x, rnd=rnd)
-        # the inputs of a non-parallel axis are finite (and 1/inv_dir is then non-zero)
-        v = self._overflow(v, rnd, ar.const_bool(True))
+        v = self._overflow(v, rnd)
         return _directed_flush(ar, v, rnd) if self.flush_cvt else v
 
     def sub(self, a: Any, b: Any, rnd: Round) -> Any:
         ar = self.ar
         v = ar.sub(a, b, rnd=rnd)
-        v = self._overflow(v, rnd, ar.and_(ar.is_finite(a), ar.is_finite(b)))
+        v = self._overflow(v, rnd, a, b)
         return _directed_flush(ar, v, rnd, ar.eq(a, b)) if self.flush_ops else v
 
     def add(self, a: Any, b: Any, rnd: Round) -> Any:
@@ -124,7 +125,7 @@ class _Ops:
     def mul(self, a: Any, b: Any, rnd: Round) -> Any:
         ar = self.ar
         v = ar.mul(a, b, rnd=rnd)
-        v = self._overflow(v, rnd, ar.and_(ar.is_finite(a), ar.is_finite(b)))
+        v = self._overflow(v, rnd, a, b)
         if self.flush_ops:
             v = _directed_flush(ar, v, rnd, ar.or_(ar.is_zero(a), ar.is_zero(b)))
         return v
