@@ -673,8 +673,11 @@ def build_vector_set(alg: Algorithm, fmt: Format, workload: str, n: int, seed: i
     from raabb.reference import exact_hits
     from raabb.sweep import check_vectors
 
+    from raabb.backends.count import refuse_direction
+
     port_rounding = _check_options(encoding, ports, port_rounding, tiny, n)
     sem.check_format(fmt)
+    refuse_direction(alg, fmt, sem, what="the vector files")
     if ports != "wide" and fmt.flopoco and encoding != "flopoco":
         raise InvalidParameter("--encoding", f"flopoco for {ports} ports of {fmt.name} (IEEE "
                                "interchange words cannot hold FloPoCo's extra binades)", encoding)

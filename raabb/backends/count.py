@@ -54,6 +54,8 @@ class CountArith(Arith):
                  inputs: Format = FLOAT64) -> None:
         super().__init__(fmt, sem, inputs)
         self.counts: collections.Counter[str] = collections.Counter()
+        #: how many converters take the reciprocal of an input (counted under "convert")
+        self.recips = 0
 
     def _op(self, name: str, out: Any) -> Any:
         self.counts[_KIND[name]] += 1
@@ -71,6 +73,7 @@ class CountArith(Arith):
     def convert_recip(self, x: Any, *, rnd: Round) -> CVal:
         # the reciprocal itself is a per-ray precomputation, outside the box unit (as
         # inv_dir is for every design); the unit converts it: one converter
+        self.recips += 1
         return self._op("convert", CVal())
 
     def sub(self, a: Any, b: Any, *, rnd: Round) -> CVal:
@@ -119,6 +122,27 @@ class CountArith(Arith):
 
     def const_bool(self, value: bool) -> CBool:
         return CBool()
+
+
+def uses_direction(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS) -> bool:
+    """Whether ``alg`` needs the ray direction (``convert_recip``), which the RTL ports and
+    vector files do not carry (they hold origin, box and inv_dir)."""
+    ar = CountArith(fmt, sem)
+    ray, box = ray_box(ar, (0.0,) * 3, (1.0,) * 3, (0.0,) * 3, (1.0,) * 3, (False,) * 3)
+    alg.intersects(ar, ray, box)
+    return ar.recips > 0
+
+
+def refuse_direction(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
+                     *, what: str) -> None:
+    """Raise InvalidParameter(--algorithm) if ``alg`` needs the ray direction: ``what``
+    (RTL, vector files) has no port for it."""
+    if uses_direction(alg, fmt, sem):
+        from raabb.errors import InvalidParameter
+        raise InvalidParameter(
+            "--algorithm", f"a design whose inputs {what} carry (origin, box, inv_dir); "
+            "this one also needs the ray direction 1/inv_dir (convert_recip), which has no "
+            "port yet", alg.name)
 
 
 def count_ops(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS) -> dict[str, int]:

@@ -107,8 +107,10 @@ def flopoco_to_ieee(word, fmt: Format):
 
 def build_graph(spec: DesignSpec):
     """Interpret the algorithm with :class:`~raabb.hdl.backend.HdlArith`: (ar, output node)."""
+    from raabb.backends.count import refuse_direction
     from raabb.hdl.backend import HBool, HdlArith
 
+    refuse_direction(spec.algorithm, spec.fmt, spec.sem, what="the RTL's ports")
     ar = HdlArith(spec.fmt, spec.sem, spec.port_format)
     ray, box = ray_box(ar, WORD_PORTS[0:3], WORD_PORTS[9:12], WORD_PORTS[3:6],
                        WORD_PORTS[6:9], FLAG_PORTS)
@@ -237,9 +239,13 @@ def manifest(spec: DesignSpec, component, top: str, vfile: str, vtext: str,
 
 def emit(spec: DesignSpec, out: str | pathlib.Path, *, top: str | None = None) -> dict:
     """Write ``out/<top>.v`` and ``out/manifest.json``; returns the manifest."""
+    from raabb.backends.count import refuse_direction
+
     t0 = time.perf_counter()
     top = _safe_top(top or spec.top_name())
     out = pathlib.Path(out)
+    # before anything is written: a design the ports cannot feed is bad input
+    refuse_direction(spec.algorithm, spec.fmt, spec.sem, what="the RTL's ports")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:

@@ -238,6 +238,26 @@ class ProbeArith(Arith):
         what = f"convert({x.tag or 'input'})"
         return self._rounded(x.zero, x.ivs, x.inf, x.nan, what, x.tag)
 
+    def convert_recip(self, x: PVal, *, rnd: Round) -> PVal:
+        """The ray direction 1/x (woo): magnitudes [a, b] become [1/b, 1/a] (outward in
+        float64), a zero gives infinity and an infinity zero; then the converter. The
+        constant-shift kernels have no reciprocal, so such a design is never fast."""
+        self._note("fast-kernel domain", "convert_recip: the fast kernels have no reciprocal")
+        ivs, inf = [], x.inf or x.zero
+        limit = Fraction(2) ** 1024                  # beyond binary64: 1/x is inf there
+        for a, b in x.ivs:
+            lo_q, hi_q = 1 / Fraction(b), 1 / Fraction(a)
+            if lo_q >= limit:
+                inf = True
+                continue
+            lo = _down(float(lo_q), lo_q)
+            if hi_q >= limit:
+                inf, hi = True, float(np.finfo(np.float64).max)
+            else:
+                hi = _up(float(hi_q), hi_q)
+            ivs.append((lo, max(lo, hi)))
+        return self._rounded(x.inf, ivs, inf, x.nan, f"convert_recip({x.tag or 'input'})", "dir")
+
     def _operands(self, op: str, a: PVal, b: PVal) -> None:
         for v in (a, b):
             if v.inf or v.nan:
