@@ -51,7 +51,9 @@ Datapath choices, each built only where the datapath needs it (an elaboration-ti
 like ``robust``): where the format flushes subnormals with plain flush
 (``sem.ftz_convert`` / ``sem.ftz_ops == "zero"``) a directed result that may have been
 flushed on the unsafe side is replaced by the least normal of its sign (``robust``'s
-directed flush); with ``sem.overflow == "inf"`` a directed result that overflowed to the
+directed flush); the phase-1 converter (``sem.convert == "phase1"``), whose +0 also
+stands for a tiny *negative* input, has every zero widened to the least normal on the
+unsafe side; with ``sem.overflow == "inf"`` a directed result that overflowed to the
 unsafe infinity (RTN to +inf, RTP to -inf) from finite operands becomes +-Omega.
 Signed zeros: only values are compared (-0 = +0); NaN: step 2 removes NaN from the
 t-bounds; a NaN coordinate compares false, so it never rejects (the safe side).
@@ -75,6 +77,7 @@ A literal transcription of ``Intersect_LowPrec`` (kept here as notes, not shippe
 
 from __future__ import annotations
 
+from fractions import Fraction
 from typing import Any
 
 from raabb.algorithms.interval import _directed_flush
@@ -92,6 +95,8 @@ class _Ops:
         self.flush_cvt = plain and ar.sem.ftz_convert == "zero"
         self.flush_ops = plain and ar.sem.ftz_ops == "zero"
         self.clamp = ar.sem.overflow == "inf"
+        # the phase-1 converter gives +0 for -0, +0 and every tiny input of either sign
+        self.phase1 = ar.sem.convert == "phase1"
 
     def _overflow(self, v: Any, rnd: Round, *operands: Any) -> Any:
         """overflow="inf": RTN to +inf (RTP to -inf) from finite operands -> +Omega (-Omega)
@@ -100,7 +105,10 @@ class _Ops:
         if not self.clamp:
             return v
         finite = ar.all_(*(ar.is_finite(x) for x in operands))
-        om = ar.const(float(ar.fmt.max_finite))
+        # +-Omega, or (FloPoCo's E = 11, whose Omega is beyond binary64, where constants
+        # live) the largest format value binary64 holds: below any overflowed exact value
+        m = ar.fmt.frac_bits
+        om = ar.const(float(min(ar.fmt.max_finite, Fraction(2 ** (m + 1) - 1, 2 ** m) * 2 ** 1023)))
         if rnd is D:
             bad = ar.and_(finite, ar.and_(ar.is_inf(v), ar.not_(ar.sign_bit(v))))
             return ar.select(bad, om, v)
@@ -111,6 +119,10 @@ class _Ops:
         ar = self.ar
         v = ar.convert_recip(x, rnd=rnd) if recip else ar.convert(x, rnd=rnd)
         v = self._overflow(v, rnd)
+        if self.phase1:
+            # a +0 may stand for a tiny value of either sign: widen it on the unsafe side
+            least = ar.const(float(ar.fmt.min_normal))
+            return ar.select(ar.is_zero(v), least if rnd is U else ar.neg(least), v)
         return _directed_flush(ar, v, rnd) if self.flush_cvt else v
 
     def sub(self, a: Any, b: Any, rnd: Round) -> Any:
