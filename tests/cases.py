@@ -156,3 +156,40 @@ CASES += [
                     (True, False, False)),
          why="the same grazing ray through the interval test: directed rounding keeps the hit"),
 ]
+
+# woo (Woo's candidate planes on intervals, raabb/algorithms/woo.py): its steps, and the
+# FloPoCo converter hazard its phase-1 widening removes
+_WOO_BOX = (("0x0p+0",) * 3, ("0x1p+0",) * 3)
+CASES += [
+    Case(name="woo-e8m7-enters-through-the-x-plane", algorithm="woo", expected_hit=True,
+         exact_hit=True, fmt=Format(8, 7), sem=DEFAULT_SEMANTICS,
+         vector=vec((-1.0, 0.5, 0.5), (1.0, 4.0, 8.0), *_WOO_BOX),
+         why="below the box on x, d = (1, 1/4, 1/8): maxT = 1 on the x plane, hit point "
+             "(0, 0.75, 0.625) inside: HIT"),
+    Case(name="woo-e8m7-moving-away-is-a-miss", algorithm="woo", expected_hit=False,
+         exact_hit=False, fmt=Format(8, 7), sem=DEFAULT_SEMANTICS,
+         vector=vec((-1.0, 0.5, 0.5), (-1.0, 4.0, 8.0), *_WOO_BOX),
+         why="below the box on x but d_x < 0: maxT = -1 < 0, Woo's first rejection"),
+    Case(name="woo-e8m7-hit-point-outside-is-a-miss", algorithm="woo", expected_hit=False,
+         exact_hit=False, fmt=Format(8, 7), sem=DEFAULT_SEMANTICS,
+         vector=vec((-1.0, 0.5, 0.5), (1.0, 1.0, 8.0), *_WOO_BOX),
+         why="maxT = 1 on the x plane, but the hit point's y is 1.5 > 1: the coordinate check"),
+    Case(name="woo-e8m7-flat-box-head-on", algorithm="woo", expected_hit=True,
+         exact_hit=True, fmt=Format(8, 7), sem=DEFAULT_SEMANTICS,
+         vector=vec((-1.0, 0.5, 0.5), (1.0, 4.0, 8.0), ("0x0p+0",) * 3,
+                    ("0x0p+0", "0x1p+0", "0x1p+0")),
+         why="a flat box (x1 = x2 = 0) is closed: the hit point on its plane is kept"),
+    Case(name="woo-e8m7-parallel-axis-outside", algorithm="woo", expected_hit=False,
+         exact_hit=False, fmt=Format(8, 7), sem=DEFAULT_SEMANTICS,
+         vector=vec((-1.0, 2.0, 0.5), (1.0, "inf", 8.0), *_WOO_BOX, (False, True, False)),
+         why="a flagged axis with the origin surely outside its slab is a miss"),
+    Case(name="woo-e5m3-flopoco-phase1-tiny-negative-inv-dir", algorithm="woo",
+         expected_hit=True, exact_hit=True, fmt=Format(5, 3, "flopoco"),
+         sem=Semantics(overflow="inf", convert="phase1", zero_sign="rne"),
+         vector=vec(("0x1.a8p+5", "-0x1.bp+1", "-0x1.2p+2"), ("-0x1p-16", "0x1p+6", "0x1p+11"),
+                    ("-0x1.48p+2", "-0x1.7p+3", "-0x1.08p+3"), ("0x1.9p+4", "0x1.48p+5", "0x0p+0")),
+         why="the phase-1 converter gives +0 for the tiny negative inv_dir_x in both "
+             "directions, so idLOW = +0 > id: taken as a bound, maxT_x's interval missed the "
+             "exact value (a false miss found by the stress mix; fixed by widening every "
+             "phase-1 zero on the unsafe side)"),
+]
