@@ -23,8 +23,8 @@ The **minimal basis** every backend implements:
 ========================  ==========================================================
 
 One optional unit, for designs that need the ray's direction (``woo``):
-``convert_recip(x, rnd=)`` is the reciprocal of an input, 1/x rounded to the input format
-in direction ``rnd`` (a per-ray precomputation, as the authors' 53-bit ``mpfr_div`` of
+``convert_recip(x, rnd=)`` is the reciprocal of an input, 1/x rounded to binary64 in
+direction ``rnd`` (a per-ray precomputation, as the authors' 53-bit ``mpfr_div`` of
 ``Fast_Ray_Box_Intersection.c``) and then converted to the format in the same direction.
 The gmpy2, numpy, z3 FP, z3 reals (abstract) and counting backends build it; the others
 (bounds, RTL) raise :class:`~raabb.errors.InvalidParameter` naming the algorithm.
@@ -182,10 +182,11 @@ class Arith(abc.ABC):
     def not_(self, p: Any) -> Any: ...
 
     def convert_recip(self, x: Any, *, rnd: Round) -> Any:
-        """1/x of an input (the ray direction from ``inv_dir``): rounded to the input format
-        in direction ``rnd``, then converted to the format in ``rnd``. Directed roundings
-        compose on nested grids, so with IEEE subnormals and the format inside the input
-        format this is the one rounding RTN/RTP_F(1/x). 1/±0 = ±inf, 1/±inf = ±0.
+        """1/x of an input (the ray direction from ``inv_dir``): rounded to binary64 in
+        direction ``rnd`` (whatever the input format), then converted to the format in
+        ``rnd``. Directed roundings compose on nested grids, so for a format inside binary64
+        this is the one rounding RTN/RTP_F(1/x) (the abstract backend's model of it).
+        1/±0 = ±inf, 1/±inf = ±0.
 
         Optional: a backend without a reciprocal converter raises InvalidParameter."""
         raise InvalidParameter(

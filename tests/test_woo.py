@@ -14,7 +14,7 @@ from raabb.arith import Round, ray_box
 from raabb.backends import mpfr as mpfr_mod
 from raabb.backends import numpy as numpy_mod
 from raabb.backends.count import count_ops, uses_direction
-from raabb.formats import FLOAT32, FLOAT64, Format, Semantics
+from raabb.formats import Format, Semantics
 from raabb.reference import exact_hits
 from raabb.run import decide, decide_scalar
 from tests import strategies as st
@@ -33,17 +33,13 @@ def _recip_inputs(rng: np.random.Generator) -> np.ndarray:
     return np.concatenate([mags * signs, edge, rng.standard_normal(3000)])
 
 
-@pytest.mark.parametrize("inputs", [FLOAT64, FLOAT32], ids=["float64", "float32"])
 @pytest.mark.parametrize("rnd", list(Round), ids=lambda r: r.value)
-def test_numpy_reciprocal_is_bit_exact_with_gmpy2(rnd, inputs):
+def test_numpy_reciprocal_is_bit_exact_with_gmpy2(rnd):
     """The estimator's 1/x (Dekker residual, gmpy2 outside the safe range) has the bits of
-    the model's one MPFR division, at both input formats and in every direction."""
+    the model's one MPFR division in binary64, in every direction."""
     x = _recip_inputs(np.random.default_rng(91))
-    if inputs is FLOAT32:
-        with np.errstate(over="ignore"):              # beyond float32: +-inf inputs
-            x = x.astype(np.float32).astype(np.float64)
-    got = numpy_mod.recip_input(x, rnd, inputs)
-    want = np.array([mpfr_mod.recip_input(float(v), rnd, inputs) for v in x])
+    got = numpy_mod.recip_input(x, rnd)
+    want = np.array([mpfr_mod.recip_input(float(v), rnd) for v in x])
     bad = np.flatnonzero(got.view(np.int64) != want.view(np.int64))
     assert bad.size == 0, f"x = {x[bad[:3]].tolist()}: {got[bad[:3]]} != {want[bad[:3]]}"
 
@@ -138,3 +134,20 @@ def test_no_false_miss_on_1e5_vectors(fmt, workload):
     v = vectors_mod.generate(workload, 100_000, seed=1)
     ex = exact_hits(v)
     assert not (ex & ~decide(WOO, fmt, v)).any()
+
+
+def test_narrow_inputs_model_and_estimator_agree():
+    """With the theorem's narrow inputs (E5M4 values, as bench_designs proves over) the
+    reciprocal is still binary64's, and the estimator decides as the model."""
+    fmt, inputs = Format(8, 4), Format(5, 4)
+    v = vectors_mod.generate("hard", 400, seed=3)
+    from raabb.backends.numpy import NumpyArith
+    with np.errstate(over="ignore", under="ignore"):
+        r = lambda a: np.array([inputs.round(x) if np.isfinite(x) else x   # noqa: E731
+                                for x in a.ravel()], dtype=np.float64).reshape(a.shape)
+        v = vectors_mod.Vectors(r(v.origin), r(v.inv_dir), r(v.box_min), r(v.box_max),
+                                v.parallel)
+    assert NumpyArith(fmt, inputs=inputs).inputs == inputs
+    got = decide(WOO, fmt, v, inputs=inputs)
+    want = [decide_scalar(WOO, fmt, v, i, inputs=inputs)[0] for i in range(len(v))]
+    assert np.array_equal(got, want)

@@ -554,8 +554,8 @@ class AbstractArith(Arith):
 
     def convert_recip(self, x: AIn, *, rnd: Round) -> AVal:
         # (woo's ray direction) one rounding of the exact 1/x, as convert(): the two
-        # directed roundings of the engines (to the input format, then to the format)
-        # compose into one when the format lies inside the input format; an infinite
+        # directed roundings of the engines (to binary64, then to the format) compose
+        # into one for a format inside binary64; an infinite
         # input (a parallel axis) gives an unconstrained value (its designs ignore it)
         if not isinstance(x, AIn):
             raise TypeError("convert_recip() takes a raw input")

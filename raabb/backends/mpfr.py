@@ -216,7 +216,7 @@ class MpfrArith(Arith):
     def convert_recip(self, x: MIn, *, rnd: Round) -> MVal:
         if not isinstance(x, MIn):
             raise TypeError("convert_recip() takes a raw input (ar.input(x)), not a format value")
-        r = recip_input(x.x, rnd, self.inputs)
+        r = recip_input(x.x, rnd)
         out = self.convert(MIn(r), rnd=rnd)
         if self.trace is not None:     # name the step: the converter's line shows 1/x
             self.trace[-1] = (f"convert_recip[{rnd.value}]", f"1/{x.x!r} -> " + _fmt(out.v))
@@ -298,35 +298,25 @@ class MpfrArith(Arith):
         return MBool(value)
 
 
-def recip_input(x: float, rnd: Round, inputs: Format = FLOAT64) -> float:
-    """1/x rounded once to the input format (binary64, or --inputs) in direction ``rnd``:
-    the per-ray reciprocal of :meth:`~raabb.arith.Arith.convert_recip`, made in a context
-    with the input format's precision and exponent range (IEEE subnormals, overflow per
-    IEEE 754 §7.4: RTN of a positive overflow is Omega, RTP is +inf). 1/±0 = ±inf and
-    1/±inf = ±0 are exact; NaN stays NaN."""
+def recip_input(x: float, rnd: Round) -> float:
+    """1/x rounded once to binary64 in direction ``rnd``: the per-ray reciprocal of
+    :meth:`~raabb.arith.Arith.convert_recip` (the authors' 53-bit ``mpfr_div``), whatever
+    the theorem's input format, made in binary64's precision and exponent range (IEEE
+    subnormals, overflow per IEEE 754 §7.4: RTN of a positive overflow is Omega, RTP is
+    +inf). 1/±0 = ±inf and 1/±inf = ±0 are exact; NaN stays NaN."""
     if math.isnan(x):
         return x
     if x == 0:
         return math.copysign(math.inf, x)
     if math.isinf(x):
         return math.copysign(0.0, x)
-    ctx = _input_ctx(inputs, rnd)
-    return float(ctx.div(gmpy2.mpfr(1), exact(x)))
+    return float(_RECIP_CTX[rnd].div(gmpy2.mpfr(1), exact(x)))
 
 
-_INPUT_CTX: dict = {}
-
-
-def _input_ctx(inputs: Format, rnd: Round) -> Any:
-    key = (inputs.exp_bits, inputs.frac_bits, rnd)
-    ctx = _INPUT_CTX.get(key)
-    if ctx is None:
-        # MPFR's convention x = m 2^e, m in [1/2, 1): emax = IEEE emax + 1, and the least
-        # subnormal 2^(emin_IEEE - M) is 2^(emin - 1) with emin = emin_IEEE - M + 1
-        ctx = _INPUT_CTX[key] = gmpy2.context(
-            precision=inputs.precision, emin=2 - inputs.bias - inputs.frac_bits,
-            emax=inputs.emax + 1, subnormalize=True, round=_RND[rnd])
-    return ctx
+# MPFR's convention x = m 2^e, m in [1/2, 1): binary64's emax 1023 is 1024 here and its
+# least subnormal 2^-1074 is 2^(emin - 1) with emin = -1073
+_RECIP_CTX = {r: gmpy2.context(precision=53, emin=-1073, emax=1024, subnormalize=True, round=m)
+              for r, m in _RND.items()}
 
 
 def to_float(v: MVal) -> float:

@@ -772,10 +772,10 @@ class NumpyArith(Arith):
     def convert_recip(self, x: NIn, *, rnd: Round) -> NVal:
         if not isinstance(x, NIn):
             raise TypeError("convert_recip() takes a raw input (ar.input(x)), not a format value")
-        key = ("recip", rnd, self.inputs)
+        key = ("recip", rnd)
         r = x._cache.get(key)
         if r is None:
-            r = x._cache[key] = NIn(recip_input(x.a, rnd, self.inputs))
+            r = x._cache[key] = NIn(recip_input(x.a, rnd))
         return self.convert(r, rnd=rnd)
 
     # --- sub --------------------------------------------------------------------------------
@@ -1108,31 +1108,25 @@ __all__ = ["NBool", "NIn", "NVal", "NumpyArith", "tune_allocator"]
 RECIP_SAFE = 990
 
 
-def recip_input(x: np.ndarray, rnd: Round, inputs: Format = FLOAT64) -> np.ndarray:
-    """1/x rounded once to the input format in direction ``rnd``, bit-exact with
+def recip_input(x: np.ndarray, rnd: Round) -> np.ndarray:
+    """1/x rounded once to binary64 in direction ``rnd``, bit-exact with
     :func:`raabb.backends.mpfr.recip_input`.
 
-    binary64: q = fl(1/x) (round to nearest), and the sign of the exact 1/x - q is that of
+    q = fl(1/x) (round to nearest), and the sign of the exact 1/x - q is that of
     (1 - x q) x, where x q = p + e exactly (Dekker) and 1 - p is exact (Sterbenz: p is
     within an ulp of 1), so fl((1 - p) - e) has the sign of 1 - x q (a difference of
     binary64 values is zero only if exact). A directed result is q, or its neighbour on
     the side of the exact value when q is on the wrong side. Lanes outside the safe range
-    (tiny, huge, zero, infinite or NaN x) go through the gmpy2 model. A narrower input
-    format (``--inputs float32``): the directed binary64 result is rounded again in the
-    same direction (directed roundings compose on nested grids); round-to-nearest would
-    round twice, so it is computed by the model, lane by lane.
+    (tiny, huge, zero, infinite or NaN x) go through the gmpy2 model.
     """
     from raabb.backends import mpfr
     x = np.asarray(x, dtype=F64)
     shape = x.shape
     x = x.reshape(-1)
-    binary64 = inputs.exp_bits == 11 and inputs.frac_bits == 52 and not inputs.ftz
     with np.errstate(all="ignore"):
         q = 1.0 / x
         ax = np.abs(x)
         ok = (ax >= 2.0 ** -RECIP_SAFE) & (ax <= 2.0 ** RECIP_SAFE)
-        if not binary64 and rnd is NEAREST:
-            ok[:] = False
         p, e = two_prod(np.where(ok, x, 1.0), np.where(ok, q, 1.0))
         res = (1.0 - p) - e                     # sign of 1 - x q
         above = np.where(x > 0, res < 0, res > 0)   # the exact 1/x is below q
@@ -1143,8 +1137,6 @@ def recip_input(x: np.ndarray, rnd: Round, inputs: Format = FLOAT64) -> np.ndarr
             out = np.where(above, np.nextafter(q, -np.inf), q)
         else:
             out = q
-    if not binary64 and rnd is not NEAREST:
-        out = _general_convert(_grid(inputs), out, rnd, False)
     for i in np.flatnonzero(~ok):
-        out[i] = mpfr.recip_input(float(x[i]), rnd, inputs)
+        out[i] = mpfr.recip_input(float(x[i]), rnd)
     return out.reshape(shape)

@@ -331,10 +331,15 @@ class Z3FPArith(Arith):
     def convert_recip(self, x: ZIn, *, rnd: Round) -> ZVal:
         if not isinstance(x, ZIn):
             raise TypeError("convert_recip() takes a raw input")
-        # 1/x in the input sort, rounded once in rnd (IEEE division: 1/±0 = ±inf,
-        # 1/±inf = ±0), then the converter in the same direction
-        mode = {Round.UP: z3.RTP(), Round.DOWN: z3.RTN(), Round.NEAREST: z3.RNE()}[rnd]
-        r = z3.fpDiv(mode, z3.FPVal(1.0, self.in_sort), x.t)
+        # 1/x in binary64, rounded once in rnd (IEEE division: 1/±0 = ±inf, 1/±inf = ±0),
+        # then the converter in the same direction; the converter's wide sort must hold
+        # every binary64 value exactly (it does for binary64 inputs)
+        if self.e_wide < 12 and (self.inputs.exp_bits, self.inputs.frac_bits) != (11, 52):
+            raise InvalidParameter("--inputs", "float64 for a design using the reciprocal "
+                                   "converter (convert_recip) on the z3 FP backend",
+                                   self.inputs.name)
+        f64 = _sort(11, 53)
+        r = z3.fpDiv(_RM[rnd](), z3.FPVal(1.0, f64), z3.fpToFP(z3.RNE(), x.t, f64))
         return self.convert(ZIn(r), rnd=rnd)
 
     def sub(self, a: ZVal, b: ZVal, *, rnd: Round) -> ZVal:
