@@ -476,10 +476,11 @@ def _decision(alg: Algorithm, ar: Arith, out: Any, what: str) -> Any:
     return out
 
 
-#: every method an algorithm may call: the basis, the sugar and the trace marker
-INTERFACE = ("convert", "convert_recip", "sub", "mul", "neg", "lt", "le", "select", "is_nan", "is_inf",
-             "is_zero", "sign_bit", "and_", "or_", "not_", "const", "const_bool", "note",
-             *SUGAR)
+#: every method an algorithm may call: the basis, the optional reciprocal converter, the
+#: sugar and the trace marker
+INTERFACE = ("convert", "convert_recip", "sub", "mul", "neg", "lt", "le", "select", "is_nan",
+             "is_inf", "is_zero", "sign_bit", "and_", "or_", "not_", "const", "const_bool",
+             "note", *SUGAR)
 
 
 class Anonymous(Arith):
