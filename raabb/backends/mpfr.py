@@ -213,6 +213,15 @@ class MpfrArith(Arith):
         r = self._flush(self._overflow(self._ctx[rnd].plus(v), rnd), rnd, self.sem.ftz_convert)
         return MVal(self._log(f"convert[{rnd.value}]", (x.x,), r))
 
+    def convert_recip(self, x: MIn, *, rnd: Round) -> MVal:
+        if not isinstance(x, MIn):
+            raise TypeError("convert_recip() takes a raw input (ar.input(x)), not a format value")
+        r = recip_input(x.x, rnd)
+        out = self.convert(MIn(r), rnd=rnd)
+        if self.trace is not None:     # name the step: the converter's line shows 1/x
+            self.trace[-1] = (f"convert_recip[{rnd.value}]", f"1/{x.x!r} -> " + _fmt(out.v))
+        return out
+
     def sub(self, a: MVal, b: MVal, *, rnd: Round) -> MVal:
         # IEEE 754: inf - inf of one sign is NaN; x - x is +0, or -0 under RTN (§6.3);
         # MPFR follows both rules.
@@ -287,6 +296,27 @@ class MpfrArith(Arith):
 
     def const_bool(self, value: bool) -> MBool:
         return MBool(value)
+
+
+def recip_input(x: float, rnd: Round) -> float:
+    """1/x rounded once to binary64 in direction ``rnd``: the per-ray reciprocal of
+    :meth:`~raabb.arith.Arith.convert_recip` (the authors' 53-bit ``mpfr_div``), whatever
+    the theorem's input format, made in binary64's precision and exponent range (IEEE
+    subnormals, overflow per IEEE 754 §7.4: RTN of a positive overflow is Omega, RTP is
+    +inf). 1/±0 = ±inf and 1/±inf = ±0 are exact; NaN stays NaN."""
+    if math.isnan(x):
+        return x
+    if x == 0:
+        return math.copysign(math.inf, x)
+    if math.isinf(x):
+        return math.copysign(0.0, x)
+    return float(_RECIP_CTX[rnd].div(gmpy2.mpfr(1), exact(x)))
+
+
+# MPFR's convention x = m 2^e, m in [1/2, 1): binary64's emax 1023 is 1024 here and its
+# least subnormal 2^-1074 is 2^(emin - 1) with emin = -1073
+_RECIP_CTX = {r: gmpy2.context(precision=53, emin=-1073, emax=1024, subnormalize=True, round=m)
+              for r, m in _RND.items()}
 
 
 def to_float(v: MVal) -> float:
