@@ -21,7 +21,7 @@ from cli.rpc.raabb.v1 import raabb_pb2 as pb
 from proofs.prover import Counterexample, LemmaResult, Verdict
 from raabb.errors import InvalidParameter, InvalidVectors
 from raabb.formats import DEFAULT_SEMANTICS, FLOAT64, Format, Semantics
-from raabb.sweep import OP_FIELDS, RTL_FIELDS, FalseMisses, Row, SweepResult
+from raabb.sweep import ECP5_FIELDS, OP_FIELDS, RTL_FIELDS, FalseMisses, Row, SweepResult
 from raabb.vectors import FIELDS, FLOAT_FIELDS, Vectors
 
 
@@ -259,7 +259,7 @@ def row_to_pb(r: Row) -> pb.Row:
                  false_misses=r.false_misses, false_miss_kinds=r.false_miss_kinds,
                  emulated=r.emulated, seconds=r.seconds)
     for f in ("false_hit_rate", "false_hit_rate_lo", "false_hit_rate_hi", "tests_per_second",
-              *OP_FIELDS, *RTL_FIELDS):
+              *OP_FIELDS, *RTL_FIELDS, *ECP5_FIELDS):
         if d[f] is not None:         # unset <=> null in the JSON row
             setattr(msg, f, d[f])
     return msg
@@ -267,7 +267,7 @@ def row_to_pb(r: Row) -> pb.Row:
 
 def row_from_pb(m: pb.Row) -> Row:
     ops = {k: getattr(m, f"ops_{k}") for k in _OPS if m.HasField(f"ops_{k}")}
-    rtl = {f: (getattr(m, f) if m.HasField(f) else None) for f in RTL_FIELDS}
+    rtl = {f: (getattr(m, f) if m.HasField(f) else None) for f in (*RTL_FIELDS, *ECP5_FIELDS)}
     return Row(m.algorithm, m.exp_bits, m.frac_bits, SUBNORMALS[m.subnormals], n=m.n,
                true_hits=m.true_hits, true_misses=m.true_misses, false_hits=m.false_hits,
                false_misses=m.false_misses, false_miss_kinds=dict(m.false_miss_kinds),

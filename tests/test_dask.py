@@ -69,7 +69,9 @@ def test_sweep_numbers_do_not_depend_on_the_workers(cluster, tmp_path):
     mine = S.run_sweep(fmts[:2], [("file", f"{plug}:my_axis")], "uniform", 8000, 3,
                        executor=cluster, chunk=4000)
     ref = S.run_sweep(fmts[:2], ["naive"], "uniform", 8000, 3)
-    strip = lambda res: [{k: v for k, v in r.items() if k != "algorithm"}  # noqa: E731
+    # the shipped ECP5 table has the built-in, not this copy of it: those columns differ
+    strip = lambda res: [{k: v for k, v in r.items()  # noqa: E731
+                          if k != "algorithm" and not k.startswith("ecp5_")}
                          for r in _rows(res)]
     assert strip(mine) == strip(ref) and mine.rows[0].algorithm == f"{plug}:my_axis"
     assert mine.rows[0].ops == ref.rows[0].ops           # counted on a worker

@@ -334,7 +334,7 @@ class SweepProgress(_message.Message):
     def __init__(self, done: _Optional[int] = ..., total: _Optional[int] = ...) -> None: ...
 
 class Row(_message.Message):
-    __slots__ = ("algorithm", "exp_bits", "frac_bits", "subnormals", "n", "true_hits", "true_misses", "false_hits", "false_misses", "false_hit_rate", "false_hit_rate_lo", "false_hit_rate_hi", "false_miss_kinds", "emulated", "seconds", "tests_per_second", "ops_convert", "ops_add_sub", "ops_mul", "ops_compare", "ops_select", "ops_special", "ops_neg", "ops_bool", "ops_fp", "slice_luts", "slice_registers", "min_period_ns")
+    __slots__ = ("algorithm", "exp_bits", "frac_bits", "subnormals", "n", "true_hits", "true_misses", "false_hits", "false_misses", "false_hit_rate", "false_hit_rate_lo", "false_hit_rate_hi", "false_miss_kinds", "emulated", "seconds", "tests_per_second", "ops_convert", "ops_add_sub", "ops_mul", "ops_compare", "ops_select", "ops_special", "ops_neg", "ops_bool", "ops_fp", "slice_luts", "slice_registers", "min_period_ns", "ecp5_luts", "ecp5_ffs", "ecp5_dsps", "ecp5_fmax_mhz")
     class FalseMissKindsEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -370,6 +370,10 @@ class Row(_message.Message):
     SLICE_LUTS_FIELD_NUMBER: _ClassVar[int]
     SLICE_REGISTERS_FIELD_NUMBER: _ClassVar[int]
     MIN_PERIOD_NS_FIELD_NUMBER: _ClassVar[int]
+    ECP5_LUTS_FIELD_NUMBER: _ClassVar[int]
+    ECP5_FFS_FIELD_NUMBER: _ClassVar[int]
+    ECP5_DSPS_FIELD_NUMBER: _ClassVar[int]
+    ECP5_FMAX_MHZ_FIELD_NUMBER: _ClassVar[int]
     algorithm: str
     exp_bits: int
     frac_bits: int
@@ -398,7 +402,11 @@ class Row(_message.Message):
     slice_luts: int
     slice_registers: int
     min_period_ns: float
-    def __init__(self, algorithm: _Optional[str] = ..., exp_bits: _Optional[int] = ..., frac_bits: _Optional[int] = ..., subnormals: _Optional[_Union[Subnormals, str]] = ..., n: _Optional[int] = ..., true_hits: _Optional[int] = ..., true_misses: _Optional[int] = ..., false_hits: _Optional[int] = ..., false_misses: _Optional[int] = ..., false_hit_rate: _Optional[float] = ..., false_hit_rate_lo: _Optional[float] = ..., false_hit_rate_hi: _Optional[float] = ..., false_miss_kinds: _Optional[_Mapping[str, int]] = ..., emulated: _Optional[int] = ..., seconds: _Optional[float] = ..., tests_per_second: _Optional[float] = ..., ops_convert: _Optional[int] = ..., ops_add_sub: _Optional[int] = ..., ops_mul: _Optional[int] = ..., ops_compare: _Optional[int] = ..., ops_select: _Optional[int] = ..., ops_special: _Optional[int] = ..., ops_neg: _Optional[int] = ..., ops_bool: _Optional[int] = ..., ops_fp: _Optional[int] = ..., slice_luts: _Optional[int] = ..., slice_registers: _Optional[int] = ..., min_period_ns: _Optional[float] = ...) -> None: ...
+    ecp5_luts: int
+    ecp5_ffs: int
+    ecp5_dsps: int
+    ecp5_fmax_mhz: float
+    def __init__(self, algorithm: _Optional[str] = ..., exp_bits: _Optional[int] = ..., frac_bits: _Optional[int] = ..., subnormals: _Optional[_Union[Subnormals, str]] = ..., n: _Optional[int] = ..., true_hits: _Optional[int] = ..., true_misses: _Optional[int] = ..., false_hits: _Optional[int] = ..., false_misses: _Optional[int] = ..., false_hit_rate: _Optional[float] = ..., false_hit_rate_lo: _Optional[float] = ..., false_hit_rate_hi: _Optional[float] = ..., false_miss_kinds: _Optional[_Mapping[str, int]] = ..., emulated: _Optional[int] = ..., seconds: _Optional[float] = ..., tests_per_second: _Optional[float] = ..., ops_convert: _Optional[int] = ..., ops_add_sub: _Optional[int] = ..., ops_mul: _Optional[int] = ..., ops_compare: _Optional[int] = ..., ops_select: _Optional[int] = ..., ops_special: _Optional[int] = ..., ops_neg: _Optional[int] = ..., ops_bool: _Optional[int] = ..., ops_fp: _Optional[int] = ..., slice_luts: _Optional[int] = ..., slice_registers: _Optional[int] = ..., min_period_ns: _Optional[float] = ..., ecp5_luts: _Optional[int] = ..., ecp5_ffs: _Optional[int] = ..., ecp5_dsps: _Optional[int] = ..., ecp5_fmax_mhz: _Optional[float] = ...) -> None: ...
 
 class SweepRow(_message.Message):
     __slots__ = ("row", "false_miss_index", "false_miss_vectors")
