@@ -213,6 +213,7 @@ def test_a_false_miss_that_needs_minus_zero_is_found():
     assert any(x == 0 and math.copysign(1, x) < 0 for x in o)
 
 
+@pytest.mark.slow           # one to two minutes of z3 on 2 cores
 def test_a_saturating_subtractor_is_refuted_near_omega():
     """x2UP - x0LOW saturating at Omega loses a hit only for operands near +-Omega; the
     search's special values reach them at E11M10."""
@@ -225,6 +226,7 @@ def test_a_saturating_subtractor_is_refuted_near_omega():
         > float(Format(11, 10).max_finite) / 4
 
 
+@pytest.mark.slow           # one to two minutes of z3 on 2 cores
 def test_the_idup_fallback_is_proved_at_e11_and_refuted_at_e8():
     """Safe by the format's precision at E11M10 (the far-format contract with the spacing
     facts), unsafe at E8M4 where binary64 reciprocals reach far beyond Omega."""

@@ -102,7 +102,9 @@ def test_z3_raw_sort_is_wrong_where_we_do_not_trust_it(e, p):
     assert not z3_sort_trusted(e, p)
 
 
-@pytest.mark.parametrize("e,p", [(5, 53), (3, 20), (2, 10), (8, 24), (11, 53)])
+# (5, 53): the one slow query (a minute and more on 2 cores), in the slow set
+@pytest.mark.parametrize("e,p", [pytest.param(5, 53, marks=pytest.mark.slow), (3, 20), (2, 10),
+                                 (8, 24), (11, 53)])
 def test_backend_conversion_keeps_its_direction_bit_precisely(e, p):
     """Symbolically, over every binary64 input: the backend's RTP conversion is >= x and its
     RTN conversion <= x, also where z3's own sort for the format would be wrong."""
