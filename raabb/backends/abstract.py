@@ -188,25 +188,37 @@ class AIn(StrictValue):
 
 
 def rounding_model(fmt: Format, rnd: Round, x: Any, r: Any, pinf: Any, ninf: Any, *,
-                   flush: str, kind: str, rich: bool = False) -> Any:
+                   flush: str, kind: str, rich: bool = False, overflow: str = "ieee") -> Any:
     """The facts a result (pinf, ninf, finite r) of rounding the exact real x obeys.
 
     Args:
-        flush: the flush mode in force (``zero`` or ``directed``; ignored without FTZ).
+        flush: the flush mode in force (``zero`` or ``directed``; ignored without FTZ), or
+            ``phase1``: the result of the phase-1 converter (:func:`phase1_model`).
         kind: ``convert``, ``sub`` or ``mul`` (sub has the extra zero fact of IEEE).
         rich: add the overflow values and the error bounds (module docstring).
+        overflow: ``Semantics.overflow``. ``inf`` (FloPoCo): a result rounded toward zero
+            beyond Omega is infinity too, so RTN of x >= 2^(emax+1) is +inf and RTP of
+            x <= -2^(emax+1) is -inf (F2' of proofs/no_false_miss.md); every finite result
+            obeys the same facts as under IEEE.
 
     Returns a z3 formula. Each conjunct is a fact of IEEE 754 rounding (§4.3.2 directed
     rounding, §7.4 overflow) or of the flush rule, named as in proofs/.
     """
+    if flush == "phase1":
+        return phase1_model(fmt, rnd, x, r, pinf, ninf, rich=rich, overflow=overflow)
     om = _q(fmt.max_finite)          # Omega
+    # 2^(emax+1): the least value that rounds toward zero (with an unbounded exponent)
+    # beyond Omega; with overflow="inf" it and everything above is +inf in every direction
+    big = _q(Fraction(2) ** (fmt.emax + 1))
+    inf_ovf = overflow == "inf"
     q = _q(fmt.min_positive)         # least positive value (least normal under FTZ)
     nrm = _q(fmt.min_normal)
     fin = z3.And(z3.Not(pinf), z3.Not(ninf))
     facts = [z3.Not(z3.And(pinf, ninf))]
     plain_ftz = fmt.ftz and flush == "zero"
     if rnd is Round.UP:
-        facts += [pinf == (x > om), z3.Not(ninf)]                  # F2, §7.4
+        # F2, §7.4; F2' (overflow="inf"): RTP of x <= -2^(emax+1) is -inf
+        facts += [pinf == (x > om), ninf == (x <= -big) if inf_ovf else z3.Not(ninf)]
         if plain_ftz:
             # a tiny positive may be flushed to +0 < x: RTP >= x fails there (the
             # hazard robust's directed flush removes)
@@ -220,7 +232,7 @@ def rounding_model(fmt: Format, rnd: Round, x: Any, r: Any, pinf: Any, ninf: Any
         if plain_ftz:
             zero_ok = z3.Or(zero_ok, z3.And(x > 0, x < nrm))
     elif rnd is Round.DOWN:
-        facts += [ninf == (x < -om), z3.Not(pinf)]
+        facts += [ninf == (x < -om), pinf == (x >= big) if inf_ovf else z3.Not(pinf)]
         if plain_ftz:
             direction = z3.Or(r <= x, z3.And(r == 0, x < 0, x > -nrm))
         else:
@@ -232,7 +244,9 @@ def rounding_model(fmt: Format, rnd: Round, x: Any, r: Any, pinf: Any, ninf: Any
             zero_ok = z3.Or(zero_ok, z3.And(x < 0, x > -nrm))
     else:
         thr = _q(fmt.rne_overflow_threshold)
-        facts += [pinf == (x >= thr), ninf == (x <= -thr)]          # §7.4 for RNE
+        # §7.4 for RNE; the same with overflow="inf" (RNE never rounds toward zero past
+        # Omega: x in [Omega, T) rounds to Omega, x >= T to 2^(emax+1) > Omega, so to inf)
+        facts += [pinf == (x >= thr), ninf == (x <= -thr)]
         facts.append(z3.Implies(fin, z3.And(z3.Implies(x >= 0, r >= 0), z3.Implies(x <= 0, r <= 0),
                                             r <= om, r >= -om)))
         # RNE rounds to zero only values within half the least positive value (IEEE), or
@@ -245,19 +259,26 @@ def rounding_model(fmt: Format, rnd: Round, x: Any, r: Any, pinf: Any, ninf: Any
     facts.append(z3.Implies(z3.And(fin, r == 0), zero_ok))
     facts.append(z3.Implies(z3.And(fin, x == 0), r == 0))           # exact zeros are exact
     if rich:
-        facts += _rich_facts(fmt, rnd, x, r, fin, kind=kind)
+        facts += _rich_facts(fmt, rnd, x, r, fin, kind=kind, overflow=overflow)
     return z3.And(*facts)
 
 
-def _rich_facts(fmt: Format, rnd: Round, x: Any, r: Any, fin: Any, *, kind: str) -> list:
+def _rich_facts(fmt: Format, rnd: Round, x: Any, r: Any, fin: Any, *, kind: str,
+                overflow: str = "ieee", flush: str = "") -> list:
     """Overflow values and error bounds (module docstring), for a finite result r of x."""
+    if flush == "phase1":
+        return _phase1_rich(fmt, rnd, x, r, fin, overflow=overflow)
     om, nrm = _q(fmt.max_finite), _q(fmt.min_normal)
     out = []
-    # §7.4: a directed rounding that does not overflow to infinity saturates at Omega
+    # §7.4: a directed rounding that does not overflow to infinity saturates at Omega;
+    # with overflow="inf" only below 2^(emax+1) (beyond it the result is infinity, F2')
+    big = _q(Fraction(2) ** (fmt.emax + 1))
     if rnd is Round.DOWN:
-        out.append(z3.Implies(x >= om, z3.And(fin, r == om)))
+        hi = z3.And(x >= om, x < big) if overflow == "inf" else x >= om
+        out.append(z3.Implies(hi, z3.And(fin, r == om)))
     elif rnd is Round.UP:
-        out.append(z3.Implies(x <= -om, z3.And(fin, r == -om)))
+        lo = z3.And(x <= -om, x > -big) if overflow == "inf" else x <= -om
+        out.append(z3.Implies(lo, z3.And(fin, r == -om)))
     else:
         thr = _q(fmt.rne_overflow_threshold)
         out += [z3.Implies(z3.And(x >= om, x < thr), r == om),
@@ -281,6 +302,86 @@ def _rich_facts(fmt: Format, rnd: Round, x: Any, r: Any, fin: Any, *, kind: str)
         # Hauser: a difference of two values of F below 2^(emin+1) is a multiple of the
         # least subnormal with at most p bits: exact (gradual underflow loses nothing)
         out.append(z3.Implies(ax <= 2 * nrm, z3.And(fin, r == x)))
+    return out
+
+
+def phase1_model(fmt: Format, rnd: Round, x: Any, r: Any, pinf: Any, ninf: Any, *,
+                 rich: bool = False, overflow: str = "ieee") -> Any:
+    """The facts the phase-1 converter's result (pinf, ninf, finite r) of the finite input
+    x obeys (``Semantics.convert="phase1"``; :meth:`raabb.backends.mpfr.MpfrArith._phase1`).
+
+    As built: t = x truncated toward zero onto the format's grid (unbounded exponent);
+    |t| < 2^emin (that is |x| < 2^emin, zeros included) gives +0; otherwise RTP of a
+    positive and RTN of a negative add one ulp of t to the magnitude *even when x = t*,
+    the other direction and RNE keep t; a result beyond Omega is infinity when it was
+    pushed outward (or overflow="inf"), else +-Omega. Hence (P1..P4 of
+    proofs/no_false_miss.md):
+
+    * P1 (zero gap): r = 0 exactly when |x| < 2^emin, and that zero is +0 (the sign is
+      :meth:`AbstractArith._rounded`'s business);
+    * P2 (direction): RTP: r > x for x >= 2^emin, r >= x for x <= -2^emin, so RTP >= x
+      fails only for a flushed tiny positive (as under plain FTZ); RTN mirrored; RNE: r
+      lies between 0 and x (truncation);
+    * P3 (overflow): RTP gives +inf exactly for x >= Omega (Omega + ulp: an exactly
+      representable Omega overflows too), -inf for x <= -2^(emax+1) with overflow="inf"
+      (never with IEEE overflow); RTN mirrored; RNE: +-inf for |x| >= 2^(emax+1) with
+      overflow="inf", never with IEEE overflow.
+    """
+    om = _q(fmt.max_finite)
+    nrm = _q(fmt.min_normal)
+    big = _q(Fraction(2) ** (fmt.emax + 1))
+    inf_ovf = overflow == "inf"
+    fin = z3.And(z3.Not(pinf), z3.Not(ninf))
+    tiny = z3.And(x > -nrm, x < nrm)
+    facts = [z3.Not(z3.And(pinf, ninf)),
+             # P1: a tiny input (zeros included) gives a finite zero, and only it does
+             z3.Implies(tiny, z3.And(fin, r == 0)),
+             z3.Implies(z3.And(fin, r == 0), tiny)]
+    if rnd is Round.UP:
+        facts += [pinf == (x >= om), ninf == (x <= -big) if inf_ovf else z3.Not(ninf)]
+        facts.append(z3.Implies(fin, z3.And(z3.Implies(x >= nrm, r > x),       # P2
+                                            z3.Implies(x <= 0, z3.And(r >= x, r <= 0)))))
+    elif rnd is Round.DOWN:
+        facts += [ninf == (x <= -om), pinf == (x >= big) if inf_ovf else z3.Not(pinf)]
+        facts.append(z3.Implies(fin, z3.And(z3.Implies(x <= -nrm, r < x),
+                                            z3.Implies(x >= 0, z3.And(r <= x, r >= 0)))))
+    else:
+        if inf_ovf:
+            facts += [pinf == (x >= big), ninf == (x <= -big)]
+        else:
+            facts += [z3.Not(pinf), z3.Not(ninf)]
+        facts.append(z3.Implies(fin, z3.And(z3.Implies(x >= 0, z3.And(r >= 0, r <= x)),
+                                            z3.Implies(x <= 0, z3.And(r <= 0, r >= x)))))
+    facts.append(z3.Implies(fin, z3.And(r <= om, r >= -om)))
+    if rich:
+        facts += _phase1_rich(fmt, rnd, x, r, fin, overflow=overflow)
+    return z3.And(*facts)
+
+
+def _phase1_rich(fmt: Format, rnd: Round, x: Any, r: Any, fin: Any, *, overflow: str) -> list:
+    """P4 (error bounds and overflow values) of the phase-1 converter, for a finite r.
+
+    Truncation t of x >= 2^emin: t <= x < t + ulp(t) with ulp(t) <= 2^-M t <= 2^-M x; the
+    outward ulp is added whether or not x = t, so the pushed side is within (0, 2^-M |x|]
+    (reached: x = 2^e exactly gives r = x + 2^(e-M)), the kept side within [0, 2^-M |x|).
+    The truncated side saturates at Omega for Omega <= |x| < 2^(emax+1) (every |x| >= Omega
+    with IEEE overflow)."""
+    om, nrm = _q(fmt.max_finite), _q(fmt.min_normal)
+    big = _q(Fraction(2) ** (fmt.emax + 1))
+    k = _q(Fraction(1, 2 ** fmt.frac_bits))
+    out = []
+    hi = z3.And(x >= om, x < big) if overflow == "inf" else x >= om
+    lo = z3.And(x <= -om, x > -big) if overflow == "inf" else x <= -om
+    if rnd is not Round.UP:          # RTN and RNE keep the truncation of a positive
+        out.append(z3.Implies(hi, z3.And(fin, r == om)))
+    if rnd is not Round.DOWN:        # RTP and RNE keep the truncation of a negative
+        out.append(z3.Implies(lo, z3.And(fin, r == -om)))
+    ax = z3.If(x >= 0, x, -x)
+    err = z3.If(r >= x, r - x, x - r)
+    normal = z3.And(fin, ax >= nrm, ax <= om)
+    pushed = {Round.UP: x > 0, Round.DOWN: x < 0, Round.NEAREST: _FALSE}[rnd]
+    out += [z3.Implies(z3.And(normal, pushed), z3.And(err > 0, err <= k * ax)),
+            z3.Implies(z3.And(normal, z3.Not(pushed)), err < k * ax)]
     return out
 
 
@@ -322,8 +423,10 @@ class AbstractArith(Arith):
         self._ids = itertools.count()
         self._qpos = _q(fmt.min_positive)
         self._om = _q(fmt.max_finite)
-        # inputs of a format inside the target format convert exactly (RTN = RTP = x)
-        self.exact_inputs = fmt.contains(inputs)
+        # inputs of a format inside the target format convert exactly (RTN = RTP = x) --
+        # except through the phase-1 converter, which pushes even exact inputs outward
+        self.exact_inputs = fmt.contains(inputs) and sem.convert != "phase1"
+        sem.check_format(fmt)
 
     # --- construction -------------------------------------------------------------------
     def _name(self, what: str) -> str:
@@ -391,15 +494,23 @@ class AbstractArith(Arith):
         start = len(self.constraints)
         self._well_formed(v)
         self.fresh.append(v)
-        model = rounding_model(self.fmt, rnd, x, r, pinf, ninf, flush=flush, kind=kind)
-        # the sign of a zero result: zero_neg when exact, else the sign of x (underflow
-        # and flush keep the sign, IEEE §6.3 and the flush rule)
-        zsign = z3.Implies(z3.And(v.finite, r == 0), neg == z3.If(x == 0, zero_neg, x < 0))
+        ovf = self.sem.overflow
+        model = rounding_model(self.fmt, rnd, x, r, pinf, ninf, flush=flush, kind=kind,
+                               overflow=ovf)
+        if flush == "phase1":
+            # the phase-1 converter's every zero is +0 (-0 + +0 = +0 in FloPoCo's FPAdd,
+            # and a truncated tiny input, of either sign, is the port's +0)
+            zsign = z3.Implies(z3.And(v.finite, r == 0), z3.Not(neg))
+        else:
+            # the sign of a zero result: zero_neg when exact, else the sign of x
+            # (underflow and flush keep the sign, IEEE §6.3 and the flush rule)
+            zsign = z3.Implies(z3.And(v.finite, r == 0), neg == z3.If(x == 0, zero_neg, x < 0))
         self.constraints.append(z3.Implies(guard, z3.And(model, zsign)))
         v.leaves = (Leaf(v, x, (rnd, flush if self.fmt.ftz else None), guard),)
         # the rich facts are added later, only for the values a lemma depends on (enrich)
         self._rich_todo[n] = (x, [z3.Implies(guard, f) for f in
-                                  _rich_facts(self.fmt, rnd, x, r, v.finite, kind=kind)], [])
+                                  _rich_facts(self.fmt, rnd, x, r, v.finite, kind=kind,
+                                              overflow=ovf, flush=flush)], [])
         # the constraints just added define this rounded value (sliced() keeps them only
         # for the values a lemma depends on)
         self._deps[n] = x
@@ -471,6 +582,11 @@ class AbstractArith(Arith):
         """Whether R1(x1) <= R2(x2) follows from x1 <= x2 for these rounding functions."""
         if k1 == k2:
             return True              # every rounding (and flush) is a monotone function
+        if "phase1" in (k1[1], k2[1]):
+            # the phase-1 converter's directions are ordered among themselves (RTN <= RNE
+            # <= RTP pointwise: truncation, minus/plus an ulp outward, P2), not against the
+            # operators' roundings (phase-1 RTP of an exact x exceeds every RTN/RNE/RTP of x)
+            return k1[1] == k2[1] and _RANK[k1[0]] <= _RANK[k2[0]]
         plain = self.fmt.ftz and "zero" in (k1[1], k2[1])
         # RTN <= RNE <= RTP pointwise: with IEEE subnormals or a directed flush; a plain
         # flush breaks it (RNE of x just above -2^emin is -2^emin, plain RTN gives -0)
@@ -509,9 +625,18 @@ class AbstractArith(Arith):
                         A, B = la.val, lb.val
                         for r_leaf, w in ((la, B), (lb, A)):
                             if r_leaf.x is not None:
-                                out.append(z3.Implies(z3.And(g, w.finite, r_leaf.x <= w.r),
+                                below, above = r_leaf.x <= w.r, r_leaf.x >= w.r
+                                if r_leaf.key is not None and r_leaf.key[1] == "phase1":
+                                    # the phase-1 converter pushes a format value w itself
+                                    # one ulp outward: only a strictly smaller x stays <= w
+                                    # (RTP), a strictly larger >= w (RTN); RNE truncates
+                                    if r_leaf.key[0] is Round.UP:
+                                        below = r_leaf.x < w.r
+                                    elif r_leaf.key[0] is Round.DOWN:
+                                        above = r_leaf.x > w.r
+                                out.append(z3.Implies(z3.And(g, w.finite, below),
                                                       ext_le(r_leaf.val, w)))
-                                out.append(z3.Implies(z3.And(g, w.finite, r_leaf.x >= w.r),
+                                out.append(z3.Implies(z3.And(g, w.finite, above),
                                                       ext_le(w, r_leaf.val)))
                         for lo, hi in ((A, B), (B, A)):
                             d = hi.r - lo.r
@@ -547,7 +672,9 @@ class AbstractArith(Arith):
             v = AVal(_FALSE, x.pinf, x.ninf, x.r, x.neg)
             v.leaves = (Leaf(v, guard=finite),)
             return v
-        fin = self._rounded(x.r, rnd, flush=self.sem.ftz_convert, kind="convert", zero_neg=x.neg,
+        # the phase-1 converter is its own rounding function (phase1_model), with its own key
+        flush = "phase1" if self.sem.convert == "phase1" else self.sem.ftz_convert
+        fin = self._rounded(x.r, rnd, flush=flush, kind="convert", zero_neg=x.neg,
                             guard=finite)
         # IEEE §5.4.2: converting an infinity is exact, with no exception
         return self._merge(_FALSE, finite, fin, x.pinf, x.ninf)
@@ -556,10 +683,12 @@ class AbstractArith(Arith):
         # IEEE §7.2: inf - inf of one sign is NaN; NaN propagates
         nan = z3.Or(a.nan, b.nan, z3.And(a.pinf, b.pinf), z3.And(a.ninf, b.ninf))
         both_fin = z3.And(a.finite, b.finite)
-        # exact zero difference: +0, or -0 under RTN (§6.3); (-0) - (+0) = -0, (+0) - (-0) = +0
+        # exact zero difference: +0, or -0 under RTN (§6.3); (-0) - (+0) = -0, (+0) - (-0) = +0.
+        # zero_sign="rne" (FloPoCo's FPSub): the RNE sign in every direction, so +0 under RTN too
         a_zero, b_zero = z3.And(a.finite, a.r == 0), z3.And(b.finite, b.r == 0)
+        rtn_neg = rnd is Round.DOWN and self.sem.zero_sign == "ieee"
         zero_neg = z3.If(z3.And(a_zero, b_zero, a.neg != b.neg), a.neg,
-                         _TRUE if rnd is Round.DOWN else _FALSE)
+                         _TRUE if rtn_neg else _FALSE)
         fin = self._rounded(a.r - b.r, rnd, flush=self.sem.ftz_ops, kind="sub", zero_neg=zero_neg,
                             guard=both_fin)
         # Sterbenz: b/2 <= a <= 2b (same sign) makes a - b exact; under FTZ only if the
