@@ -15,7 +15,7 @@ import click
 from cli import isolated
 from cli.common import (algorithm_refs, client_from, cluster_options, datapath_from,
                         datapath_options, executor_from, exp_list, handle_errors,
-                        ieee_datapath_only, mant_list, run_isolated,
+                        modelled_datapath_only, mant_list, run_isolated,
                         semantics_options, server_option)
 from raabb import isolation
 from raabb.errors import InvalidParameter, TimedOut
@@ -214,8 +214,8 @@ def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosschec
     sem, subnormals = datapath_from(kw, subnormals)
     inp = parse_input_format(inputs)
     fmts = [Format(e, m, subnormals) for e in exp_list(exp) for m in mant_list(mant)]
-    # the abstract backend (raabb/backends/abstract.py) models IEEE 754 operators only
-    ieee_datapath_only(fmts, sem, "raabb prove")
+    # the abstract backend (raabb/backends/abstract.py) has facts for these choices only
+    modelled_datapath_only(fmts, sem, "for raabb prove")
     if table_n < 0 or table_n > 10**9:
         raise InvalidParameter("--table-n", "an integer in 0..10^9", table_n)
     if plot and not table:

@@ -401,22 +401,23 @@ def datapath_from(kw: dict, subnormals: str | None) -> tuple[Semantics, str | No
     return Semantics(**values), subnormals
 
 
-def ieee_datapath_only(fmts: list[Format], sem: Semantics, what: str) -> None:
-    """Refuse a non-IEEE datapath for ``what`` (the prover's abstract model does not cover
-    FloPoCo's datapath yet), naming the option that selects it: --datapath if it was given,
-    else the first of --subnormals flopoco, --overflow, --convert, --zero-sign."""
-    why = (f"for {what} (its abstract model covers IEEE 754 operators only; FloPoCo's "
-           "datapath is not modelled yet: use it with raabb check, sweep or vectors)")
+def modelled_datapath_only(fmts: list[Format], sem: Semantics, what: str) -> None:
+    """Refuse a format or hardware semantics the prover's abstract rounding model has no
+    facts for (raabb.backends.abstract.MODELLED: today every choice of Semantics, FloPoCo's
+    datapath included), naming the option that selects it: --datapath if that preset was
+    given and selects it, else the option itself (--subnormals, --overflow, --convert, ...)."""
+    from raabb.backends import abstract
+
     ctx = click.get_current_context(silent=True)
     preset = ctx.params.get("datapath") if ctx is not None else None
-    if preset not in (None, "ieee"):
-        raise InvalidParameter("--datapath", "ieee " + why, preset)
-    if any(f.flopoco for f in fmts):
-        raise InvalidParameter("--subnormals", "ieee or ftz " + why, "flopoco")
-    for name in Semantics.DATAPATH:
-        if getattr(sem, name) != "ieee":
-            raise InvalidParameter("--" + name.replace("_", "-"), "ieee " + why,
-                                   getattr(sem, name))
+    for f in fmts:
+        try:
+            abstract.check_modelled(f, sem)
+        except InvalidParameter as e:
+            if preset not in (None, "ieee") and not _explicit(e.parameter.lstrip("-").replace("-", "_")):
+                raise InvalidParameter("--datapath", f"a datapath whose choices are modelled {what} "
+                                       f"({e.parameter} must be {e.allowed})", preset) from e
+            raise
 
 
 def formats_from(mants: list[int], exps: list[int], subnormals: str) -> list[Format]:

@@ -728,6 +728,14 @@ def rounding_model_basis(fmt: Format, sem: Semantics) -> str:
     else:
         base = ("flush-to-zero after unbounded-exponent rounding, converters flush "
                 f"'{sem.ftz_convert}', sub/mul flush '{sem.ftz_ops}'")
+    if fmt.flopoco:
+        base += ", FloPoCo's exponent range"
+    if sem.overflow == "inf":
+        base += "; overflow to infinity in every direction (F2')"
+    if sem.convert == "phase1":
+        base += "; phase-1 converters (truncation, one ulp outward even when exact, zeros +0: P1-P4)"
+    if sem.zero_sign == "rne":
+        base += "; exact zero differences +0 in every direction"
     extra = "; 0*inf := 0" if sem.zero_times_inf == "zero" else ""
     m1 = "; M = 1 needs no FP sort (the lemmas are precision-generic)" if fmt.frac_bits == 1 else ""
     return base + extra + m1

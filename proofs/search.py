@@ -31,6 +31,7 @@ import dataclasses
 import itertools
 import math
 import struct
+import sys
 import time
 from collections.abc import Callable
 from fractions import Fraction
@@ -105,6 +106,12 @@ def _float(x: Fraction) -> float:
         return math.inf if x > 0 else -math.inf
 
 
+def _omega(fmt: Format) -> float:
+    """The format's Omega as a binary64 input value: DBL_MAX where Omega exceeds binary64
+    (FloPoCo's E = 11 range reaches (2 - 2^-M) 2^1024)."""
+    return float(min(fmt.max_finite, Fraction(sys.float_info.max)))
+
+
 def _distinct(values) -> list[float]:
     """Sorted values, one per bit pattern: -0.0 and +0.0 are both kept (a set of floats
     would merge them, and a false miss that needs -0 would never be built)."""
@@ -118,7 +125,7 @@ def special_values(fmt: Format, inputs: Format) -> list[float]:
     them overflows, or saturates in a design that clamps), the round-to-nearest overflow
     threshold, the largest input values, and a few plain values."""
     rin, R = _rounder(inputs)
-    om = float(fmt.max_finite)
+    om = _omega(fmt)
     vals = [0.0, 1.0, 2.0, 0.5, 3.0, float(fmt.min_subnormal), 2 * float(fmt.min_subnormal),
             float(fmt.min_normal), float(inputs.min_positive), float(inputs.max_finite), om,
             om / 2, _float(fmt.rne_overflow_threshold)]
@@ -263,11 +270,11 @@ def completions(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
                 out.append(_vec([ax, dict(origin=0.0, inv_dir=1.0, lo=0.0, hi=g, parallel=False),
                                  PARALLEL_INSIDE]))
         if math.isfinite(tf) and (par or Fraction(tf) < ef):
-            top = float(fmt.max_finite) if par else min(_float(ef), float(fmt.max_finite))
+            top = _omega(fmt) if par else min(_float(ef), _omega(fmt))
             for g in _grid_between(Fraction(tf), top, fmt, include_hi=True):
                 if g <= tf:
                     continue
-                for big in (2 * g, float(fmt.max_finite)):
+                for big in (2 * g, _omega(fmt)):
                     out.append(_vec([ax, dict(origin=0.0, inv_dir=1.0, lo=g, hi=big,
                                               parallel=False), PARALLEL_INSIDE]))
         if len(out) >= limit:
