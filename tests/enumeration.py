@@ -14,7 +14,13 @@ parallel axes whose origin is inside (they add no constraint). So the oracle bui
 
 (ties t_near = t_far included: a combine step may be strict), and a seeded sample of alive
 axes alone and in pairs, and decides each candidate with the algorithm itself (any
-combine step) and the exact reference. ``false_miss`` is exact for axis functions under
+combine step) and the exact reference.
+
+Every datapath is enumerated the same way (FloPoCo's: ``subnormals="flopoco"`` and the
+Semantics' overflow, convert and zero_sign choices). ``model="mpfr"`` builds the axis table
+through the gmpy2 model, one scalar axis at a time (the numpy estimator is bit-exact with
+it, tests/test_datapath.py; this makes the oracle independent of that claim), and a false
+miss found is decided again by the gmpy2 model before it is returned. ``false_miss`` is exact for axis functions under
 the standard fold or a fold whose MISS is witnessed by at most two axes (pbrt's early
 exits); for a mutated combine step only the sample speaks, and a test says so.
 """
@@ -30,17 +36,22 @@ from raabb.arith import Algorithm, AxisInput
 from raabb.backends.numpy import NIn, NumpyArith
 from raabb.formats import Format, Semantics
 from raabb.reference import exact_hits
-from raabb.run import decide
+from raabb.run import decide, decide_scalar
 from raabb.vectors import Vectors
 
 FILLER = (0.0, 1.0, -1.0, 1.0)      # a parallel axis, origin inside: no constraint
 
 
 def values(fmt: Format) -> np.ndarray:
-    """Every finite value of fmt, both zeros (keyed by bit pattern)."""
-    vals = {}
-    for sign, e, f in itertools.product((1.0, -1.0), range(2 ** fmt.exp_bits - 1),
-                                        range(2 ** fmt.frac_bits)):
+    """Every finite value of fmt, both zeros (keyed by bit pattern). FloPoCo's format: every
+    exponent field is a normal binade (2^(e - bias)), plus the two zeros."""
+    vals = {"0x0.0p+0": 0.0, "-0x0.0p+0": -0.0} if fmt.flopoco else {}
+    fields = 2 ** fmt.exp_bits if fmt.flopoco else 2 ** fmt.exp_bits - 1
+    for sign, e, f in itertools.product((1.0, -1.0), range(fields), range(2 ** fmt.frac_bits)):
+        if fmt.flopoco:
+            x = math.copysign((1 + f / 2 ** fmt.frac_bits) * 2.0 ** (e - fmt.bias), sign)
+            vals[x.hex()] = x
+            continue
         if fmt.ftz and e == 0 and f != 0:
             continue
         m = (f / 2 ** fmt.frac_bits) if e == 0 else 1 + f / 2 ** fmt.frac_bits
@@ -49,9 +60,26 @@ def values(fmt: Format) -> np.ndarray:
     return np.array(sorted(vals.values()))
 
 
-def axis_table(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format) -> dict:
+def _mpfr_slabs(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
+                t: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t_near, t_far, miss) of every row of t, each axis through the gmpy2 model."""
+    from raabb.backends.mpfr import MpfrArith, to_float
+
+    ar = MpfrArith(fmt, sem, inputs)
+    m = len(t["origin"])
+    tn, tf, miss = np.empty(m), np.empty(m), np.empty(m, bool)
+    for i in range(m):
+        s = alg.axis_slab(ar, AxisInput(ar.input(t["origin"][i]), ar.input(t["inv_dir"][i]),
+                                        ar.input(t["lo"][i]), ar.input(t["hi"][i]),
+                                        ar.flag(bool(t["parallel"][i]))))
+        tn[i], tf[i], miss[i] = to_float(s.t_near), to_float(s.t_far), s.miss.b
+    return tn, tf, miss
+
+
+def axis_table(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
+               model: str = "numpy") -> dict:
     """Every single-axis input (parallel ones with inv_dir in {1, +inf, -inf}) with its slab
-    and exact values, as arrays."""
+    and exact values, as arrays; the slabs from the numpy estimator or the gmpy2 model."""
     v = values(inputs)
     o, inv, lo, hi = (a.reshape(-1) for a in np.meshgrid(v, v, v, v, indexing="ij"))
     keep = (lo <= hi) & (inv != 0)
@@ -66,13 +94,16 @@ def axis_table(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format) -> d
          "lo": np.concatenate([lo, np.tile(blo, 3)]),
          "hi": np.concatenate([hi, np.tile(bhi, 3)]),
          "parallel": np.concatenate([np.zeros(len(o), bool), np.ones(3 * n, bool)])}
-    ar = NumpyArith(fmt, sem, inputs)
-    s = alg.axis_slab(ar, AxisInput(NIn(t["origin"]), NIn(t["inv_dir"]), NIn(t["lo"]),
-                                    NIn(t["hi"]), ar.flag(t["parallel"])))
     m = len(t["origin"])
-    t["t_near"] = np.broadcast_to(s.t_near.a, (m,)).copy()
-    t["t_far"] = np.broadcast_to(s.t_far.a, (m,)).copy()
-    t["miss"] = np.broadcast_to(s.miss.a, (m,)).copy()
+    if model == "mpfr":
+        t["t_near"], t["t_far"], t["miss"] = _mpfr_slabs(alg, fmt, sem, inputs, t)
+    else:
+        ar = NumpyArith(fmt, sem, inputs)
+        s = alg.axis_slab(ar, AxisInput(NIn(t["origin"]), NIn(t["inv_dir"]), NIn(t["lo"]),
+                                        NIn(t["hi"]), ar.flag(t["parallel"])))
+        t["t_near"] = np.broadcast_to(s.t_near.a, (m,)).copy()
+        t["t_far"] = np.broadcast_to(s.t_far.a, (m,)).copy()
+        t["miss"] = np.broadcast_to(s.miss.a, (m,)).copy()
     with np.errstate(invalid="ignore"):
         t1 = (t["lo"] - t["origin"]) * t["inv_dir"]
         t2 = (t["hi"] - t["origin"]) * t["inv_dir"]
@@ -103,10 +134,10 @@ def _rows(t: dict, idx: list[tuple]) -> Vectors:
 
 
 def false_miss(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
-               limit: int = 200_000) -> Vectors | None:
+               limit: int = 200_000, model: str = "numpy") -> Vectors | None:
     """A vector the exact reference calls HIT and the algorithm MISS, or None (module
     docstring: complete for combines witnessed by at most two axes)."""
-    t = axis_table(alg, fmt, sem, inputs)
+    t = axis_table(alg, fmt, sem, inputs, model)
     alive = t["alive"]
     tn, tf = t["t_near"], t["t_far"]
     with np.errstate(invalid="ignore"):
@@ -168,5 +199,8 @@ def false_miss(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format,
         vec = _rows(t, cand[start:start + 20_000])
         misses = np.flatnonzero(exact_hits(vec) & ~decide(alg, fmt, vec, sem, inputs=inputs))
         if len(misses):
-            return vec[int(misses[0]):int(misses[0]) + 1]
+            one = vec[int(misses[0]):int(misses[0]) + 1]
+            if model == "mpfr":   # the estimator's MISS, confirmed by the gmpy2 model
+                assert not decide_scalar(alg, fmt, one, 0, sem, inputs=inputs)[0], one
+            return one
     return None

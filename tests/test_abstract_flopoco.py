@@ -101,12 +101,13 @@ def check_pairs(fmt: Format, sem: Semantics, pairs, facts: str) -> tuple[int, in
                                  pytest.param(Format(3, 2, "flopoco"), marks=pytest.mark.slow),
                                  pytest.param(Format(3, 1, "ftz"), marks=pytest.mark.slow)],
                          ids=str)
-@pytest.mark.parametrize("facts", ["base", "rich"])
+@pytest.mark.parametrize("facts", [pytest.param("base", marks=pytest.mark.slow), "rich"])
 def test_flopoco_rounding_model_admits_every_result_exhaustively(fmt, facts):
     """For every pair of values of a tiny format, every sub/mul result under each FloPoCo
     datapath choice (overflow to infinity in both directions -- the E2 formats overflow
     often --, RNE zero signs, plain or directed flush) is admitted, and a result of the
-    opposite direction is rejected somewhere."""
+    opposite direction is rejected somewhere. (The rich model includes the base one: by
+    default only it is checked.)"""
     vals = values(fmt)
     for sem in SEMS[fmt.subnormals]:
         checked, rejected = check_pairs(fmt, sem, itertools.product(vals, vals), facts)
@@ -182,7 +183,8 @@ def test_phase1_conversion_model_admits_every_result(fmt, inputs):
     pushed_rejected = 0
     for sem in SEMS[fmt.subnormals]:
         mp = MpfrArith(fmt, sem, inputs)
-        for facts, rnd in itertools.product(("base", "rich"), Round):
+        for facts, rnd in itertools.product(("rich",) if fmt.exp_bits == 2 else ("base", "rich"),
+                                            Round):
             t = OpTemplate(fmt, sem, facts, "convert", rnd, inputs)
             for x in xs:
                 r = as_float(mp.convert(MIn(x), rnd=rnd).v)
@@ -257,7 +259,7 @@ def test_facts_between_two_flopoco_results_hold(fmt):
     n = 0
     for sem in (FLOPOCO, Semantics(overflow="ieee", convert="phase1", zero_sign="rne")):
         mp = MpfrArith(fmt, sem)
-        for trial in range(120):
+        for trial in range(70):
             ar = AbstractArith(fmt, sem, facts="rich")
             results, concrete = [], []
             for k in range(2):

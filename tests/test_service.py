@@ -465,10 +465,9 @@ PROVE_BAD = [
     (dict(options=pb.ProveOptions(search_seconds=math.nan)), "options.search_seconds"),
     (dict(options=pb.ProveOptions(second_solver="yices")), "options.second_solver"),
     (dict(options=pb.ProveOptions(second_timeout_seconds=0)), "options.second_timeout_seconds"),
-    # FloPoCo's datapath: not modelled by the prover yet
-    (dict(format=pb.Format(exp_bits=8, frac_bits=3, subnormals=pb.SUBNORMALS_FLOPOCO)),
-     "format.subnormals"),
-    (dict(semantics=pb.Semantics(overflow=pb.OVERFLOW_INF)), "semantics.overflow"),
+    # the phase-1 converter needs a format without subnormals (FloPoCo's datapath itself
+    # is modelled by the prover: tests/test_prove_flopoco.py)
+    (dict(semantics=pb.Semantics(convert=pb.CONVERT_PHASE1)), "format.subnormals"),
     (dict(semantics=pb.Semantics(convert=9)), "semantics.convert"),
 ]
 
