@@ -429,16 +429,14 @@ class VerifierServicer(pb_grpc.VerifierServicer):
         fmt = wire.format_from_pb(request.format, "format")
         sem = wire.semantics_from_pb(request)
         inputs = wire.inputs_from_pb(request)
-        # the prover's abstract model covers IEEE 754 operators only (cli/common.py)
-        if fmt.flopoco:
-            raise FieldError("format.subnormals", "format.subnormals must be SUBNORMALS_IEEE or "
-                             "SUBNORMALS_FTZ for Prove: FloPoCo's datapath is not modelled by "
-                             "the prover yet; got SUBNORMALS_FLOPOCO")
-        for name in sem.DATAPATH:
-            if getattr(sem, name) != "ieee":
-                raise FieldError(f"semantics.{name}", f"semantics.{name} must be IEEE (or unset) "
-                                 "for Prove: FloPoCo's datapath is not modelled by the prover "
-                                 f"yet; got {getattr(sem, name)!r}")
+        # the prover's abstract model has facts for these choices only (its MODELLED table)
+        from raabb.backends import abstract
+        try:
+            abstract.check_modelled(fmt, sem)
+        except InvalidParameter as e:
+            name = e.parameter.lstrip("-").replace("-", "_")
+            field = "format.subnormals" if name == "subnormals" else f"semantics.{name}"
+            raise FieldError(field, f"{field}: {e}") from e
         o = request.options
         timeout = o.timeout_seconds if o.HasField("timeout_seconds") else PROVE_TIMEOUT
         if not (math.isfinite(timeout) and 0 < timeout <= 86400):

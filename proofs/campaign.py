@@ -23,7 +23,7 @@ an ``unknown`` verdict saying so. On a Dask worker this is the worker enforcing 
 plug-in travels as its source text and is loaded only in that isolated process.
 
 **Semantics** are named (:data:`SEMANTICS`); ``all`` is the five of the proof-time
-benchmark. A custom one is written ``[ftz:]choice=value+choice=value``, e.g.
+benchmark. A custom one is written ``[ftz:|flopoco:]choice=value+choice=value``, e.g.
 ``ftz:ftz_ops=directed`` or ``nan_minmax=ternary+zero_times_inf=zero``.
 """
 
@@ -43,7 +43,8 @@ from proofs.prover import Verdict
 from raabb import algorithms, isolation
 from raabb.errors import ClusterError, InvalidParameter, PluginError, TimedOut
 from raabb.executors import Executor, TaskFailed
-from raabb.formats import E_RANGE, M_RANGE, FLOAT64, Format, Semantics, parse_input_format
+from raabb.formats import (DATAPATHS, E_RANGE, M_RANGE, FLOAT64, Format, Semantics,
+                           parse_input_format)
 from raabb.store import Store
 
 SCHEMA = "raabb.campaign/1"
@@ -58,6 +59,9 @@ SEMANTICS: dict[str, tuple[str, Semantics]] = {
     "ternary+0*inf=0": ("ieee", Semantics(nan_minmax="ternary", zero_times_inf="zero")),
     "ftz-plain": ("ftz", Semantics()),
     "ftz-directed": ("ftz", Semantics(ftz_convert="directed", ftz_ops="directed")),
+    # the authors' FloPoCo-built datapath (raabb.formats.DATAPATHS["flopoco"])
+    "flopoco": ("flopoco", Semantics(**{k: v for k, v in DATAPATHS["flopoco"].items()
+                                        if k != "subnormals"})),
 }
 #: ``--semantics all``: the five of benchmarks/bench_prove.py
 ALL_SEMANTICS = ("default", "propagate", "ternary+0*inf=0", "ftz-plain", "ftz-directed")
@@ -69,7 +73,7 @@ OPTIONS = {"timeout": 120.0, "jobs": 1, "crosscheck": 2.0, "search_budget": 20.0
 # --- the axes -------------------------------------------------------------------------------
 def parse_semantics(text: str) -> list[tuple[str, str, Semantics]]:
     """``--semantics``: comma-separated names (:data:`SEMANTICS`), ``all``, or custom
-    ``[ftz:]choice=value+...``; as (name, subnormals, Semantics), in the order given.
+    ``[ftz:|flopoco:]choice=value+...``; as (name, subnormals, Semantics), in the order given.
 
     >>> [n for n, _, _ in parse_semantics("default,ftz:ftz_ops=directed")]
     ['default', 'ftz:ftz_ops=directed']
@@ -82,7 +86,10 @@ def parse_semantics(text: str) -> list[tuple[str, str, Semantics]]:
         if item in SEMANTICS:
             out.append((item, *SEMANTICS[item]))
             continue
-        sub, body = ("ftz", item[4:]) if item.startswith("ftz:") else ("ieee", item)
+        sub, body = ("ieee", item)
+        for prefix in ("ftz", "flopoco"):
+            if item.startswith(prefix + ":"):
+                sub, body = prefix, item[len(prefix) + 1:]
         kw: dict[str, str] = {}
         for part in body.split("+"):
             k, eq, v = part.partition("=")
@@ -90,10 +97,12 @@ def parse_semantics(text: str) -> list[tuple[str, str, Semantics]]:
             if not eq or k not in Semantics.CHOICES or v.strip() not in Semantics.CHOICES[k]:
                 raise InvalidParameter(
                     "--semantics", "all, names among " + ", ".join(SEMANTICS) + ", or "
-                    "[ftz:]choice=value+... with choices " + "; ".join(
+                    "[ftz:|flopoco:]choice=value+... with choices " + "; ".join(
                         f"{c}={'|'.join(vs)}" for c, vs in Semantics.CHOICES.items()), item)
             kw[k] = v.strip()
-        out.append((item, sub, Semantics(**kw)))
+        sem = Semantics(**kw)
+        sem.check_format(Format(E_RANGE[0], M_RANGE[0], sub))   # phase 1 needs no subnormals
+        out.append((item, sub, sem))
     names = [n for n, _, _ in out]
     if len(set(names)) != len(names):
         raise InvalidParameter("--semantics", "distinct semantics", text)

@@ -156,3 +156,17 @@ def test_the_cache_key_includes_the_datapath():
                              ("ftz", Semantics(convert="phase1")),
                              ("ftz", Semantics(zero_sign="rne")))}
     assert len(keys) == 6
+
+
+def test_a_campaign_names_the_flopoco_datapath():
+    """raabb campaign --semantics flopoco (and flopoco:choice=value) selects FloPoCo's
+    value set and datapath; a phase-1 converter with IEEE subnormals is refused."""
+    from proofs.campaign import parse_semantics
+    from raabb.errors import InvalidParameter
+
+    ((name, sub, sem),) = parse_semantics("flopoco")
+    assert (name, sub, sem) == ("flopoco", "flopoco", FLOPOCO)
+    ((_, sub, sem),) = parse_semantics("flopoco:overflow=inf+zero_sign=rne")
+    assert sub == "flopoco" and sem.overflow == "inf" and sem.convert == "ieee"
+    with pytest.raises(InvalidParameter, match="--subnormals"):
+        parse_semantics("convert=phase1")

@@ -66,6 +66,42 @@ _TRUE = z3.BoolVal(True)
 FACTS = ("base", "rich")
 
 
+#: the hardware-semantics choices the rounding model has facts for (each tested against
+#: gmpy2: tests/test_abstract.py, tests/test_abstract_flopoco.py). A choice added to
+#: Semantics.CHOICES is refused by :func:`check_modelled` until its facts are written here.
+MODELLED: dict[str, tuple[str, ...]] = {
+    "nan_minmax": ("ignore", "propagate", "ternary"),
+    "zero_times_inf": ("nan", "zero"),
+    "ftz_convert": ("zero", "directed"),
+    "ftz_ops": ("zero", "directed"),
+    "overflow": ("ieee", "inf"),
+    "convert": ("ieee", "phase1"),
+    "zero_sign": ("ieee", "rne"),
+}
+#: the value sets (Format.subnormals) the model covers
+MODELLED_SUBNORMALS = ("ieee", "ftz", "flopoco")
+
+
+def check_modelled(fmt: Format, sem: Semantics) -> None:
+    """Refuse a format or semantics the rounding model has no facts for.
+
+    Raises:
+        InvalidParameter: naming the option (``--subnormals``, ``--overflow``, ...), the
+            values the model covers and the value given; or the combination error of
+            :meth:`Semantics.check_format`.
+    """
+    why = " for the prover (its abstract rounding model has facts for these only)"
+    if fmt.subnormals not in MODELLED_SUBNORMALS:
+        raise InvalidParameter("--subnormals", "one of " + ", ".join(MODELLED_SUBNORMALS) + why,
+                               fmt.subnormals)
+    for name in Semantics.CHOICES:
+        v = getattr(sem, name)
+        if v not in MODELLED.get(name, ()):
+            raise InvalidParameter("--" + name.replace("_", "-"),
+                                   "one of " + ", ".join(MODELLED.get(name, ())) + why, v)
+    sem.check_format(fmt)
+
+
 def _q(x: Fraction | int) -> z3.ArithRef:
     x = Fraction(x)
     return z3.RealVal(f"{x.numerator}/{x.denominator}")
