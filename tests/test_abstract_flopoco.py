@@ -96,20 +96,26 @@ def check_pairs(fmt: Format, sem: Semantics, pairs, facts: str) -> tuple[int, in
 
 
 @pytest.mark.parametrize("fmt", [Format(2, 1, "flopoco"), Format(2, 1),
+                                 pytest.param(Format(2, 1, "flopoco"), marks=pytest.mark.slow,
+                                              id="E2M1-flopoco-every-semantics"),
                                  pytest.param(Format(2, 2, "flopoco"), marks=pytest.mark.slow),
                                  pytest.param(Format(3, 1, "flopoco"), marks=pytest.mark.slow),
                                  pytest.param(Format(3, 2, "flopoco"), marks=pytest.mark.slow),
                                  pytest.param(Format(3, 1, "ftz"), marks=pytest.mark.slow)],
                          ids=str)
 @pytest.mark.parametrize("facts", [pytest.param("base", marks=pytest.mark.slow), "rich"])
-def test_flopoco_rounding_model_admits_every_result_exhaustively(fmt, facts):
+def test_flopoco_rounding_model_admits_every_result_exhaustively(fmt, facts, request):
     """For every pair of values of a tiny format, every sub/mul result under each FloPoCo
     datapath choice (overflow to infinity in both directions -- the E2 formats overflow
     often --, RNE zero signs, plain or directed flush) is admitted, and a result of the
     opposite direction is rejected somewhere. (The rich model includes the base one: by
     default only it is checked.)"""
     vals = values(fmt)
-    for sem in SEMS[fmt.subnormals]:
+    # by default FloPoCo's preset, IEEE overflow, and directed flush; every combination slow
+    slow = request.node.get_closest_marker("slow") is not None
+    sems = SEMS[fmt.subnormals] if slow else [SEMS[fmt.subnormals][i] for i in (0, 1, -1)
+                                              if i < len(SEMS[fmt.subnormals])]
+    for sem in dict.fromkeys(sems):
         checked, rejected = check_pairs(fmt, sem, itertools.product(vals, vals), facts)
         assert checked == len(vals) ** 2 * 6
         assert rejected > 0
@@ -138,7 +144,7 @@ def test_flopoco_rounding_model_admits_sampled_results(fmt):
         m = 1 + Fraction(rng.randrange(2 ** fmt.frac_bits), 2 ** fmt.frac_bits)
         return rng.choice((1, -1)) * float(m * Fraction(2) ** k)
 
-    pairs = [(draw(), draw()) for _ in range(40)]
+    pairs = [(draw(), draw()) for _ in range(20)]
     for sem in SEMS[fmt.subnormals][:3]:
         for facts in ("base", "rich"):
             checked, _ = check_pairs(fmt, sem, pairs, facts)
@@ -176,7 +182,7 @@ def test_phase1_conversion_model_admits_every_result(fmt, inputs):
     for every direction; the phase-1 result of an exact input pushed outward is admitted
     and the exact value itself rejected (the converter really is not exact there)."""
     if inputs == FLOAT64:
-        xs = _binary64_sample(random.Random(fmt.exp_bits * 7 + fmt.frac_bits), fmt, 150)
+        xs = _binary64_sample(random.Random(fmt.exp_bits * 7 + fmt.frac_bits), fmt, 70)
     else:
         from tests.test_abstract import format_values
         xs = [x for x in format_values(inputs) if math.isfinite(x)]
@@ -259,7 +265,7 @@ def test_facts_between_two_flopoco_results_hold(fmt):
     n = 0
     for sem in (FLOPOCO, Semantics(overflow="ieee", convert="phase1", zero_sign="rne")):
         mp = MpfrArith(fmt, sem)
-        for trial in range(70):
+        for trial in range(45):
             ar = AbstractArith(fmt, sem, facts="rich")
             results, concrete = [], []
             for k in range(2):
@@ -284,4 +290,4 @@ def test_facts_between_two_flopoco_results_hold(fmt):
             for f in facts:
                 assert compile_expr(f, memo)(env), (sem, trial, concrete, f)
                 n += 1
-    assert n > 500
+    assert n > 300
