@@ -26,10 +26,17 @@ class InvalidParameter(RaabbError, ValueError):
         self.parameter = parameter
         self.allowed = allowed
         self.value = value
+        self._init_args = (parameter, allowed, value, hint)
         msg = f"{parameter} must be {allowed}; got {value!r}"
         if hint:
             msg += f" ({hint})"
         super().__init__(msg)
+
+    def __reduce__(self):
+        # raised in a worker process (a proof pool, a cluster), it must arrive whole: the
+        # default pickling rebuilds it from the message alone, which this __init__ refuses
+        args = getattr(self, "_init_args", None)
+        return (type(self), args) if args is not None else super().__reduce__()
 
 
 class InvalidFormat(InvalidParameter):

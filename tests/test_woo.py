@@ -81,6 +81,23 @@ def test_the_abstract_backend_builds_the_whole_theorem():
     assert q.name == "W" and len(q.premises) > 0
 
 
+def test_prove_refuses_woo_under_the_phase1_converter():
+    """No sound fact covers phase 1 on binary64's 1/x: prove says so (exit 2, naming
+    --convert), from its proof processes too (the error must survive pickling)."""
+    import pickle
+
+    from cli.main import main
+    from raabb.errors import InvalidParameter
+
+    e = pickle.loads(pickle.dumps(InvalidParameter("--convert", "ieee", "phase1", "why")))
+    assert (e.parameter, e.allowed, e.value, str(e)) == (
+        "--convert", "ieee", "phase1", "--convert must be ieee; got 'phase1' (why)")
+    r = CliRunner().invoke(main, ["prove", "--algorithm", "woo", "--mant", "3", "--exp", "5",
+                                 "--datapath", "flopoco", "--timeout", "20", "--no-cache"])
+    assert r.exit_code == 2, r.output
+    assert "--convert must be ieee" in r.output and "Traceback" not in r.output
+
+
 def test_counts_and_direction():
     """Per test: 24 converters (6 an axis: origin, box, inv_dir and the direction, each
     UP and LOW), 12 adders, 12 multipliers; woo needs the direction, interval does not."""

@@ -722,6 +722,13 @@ class AbstractArith(Arith):
         # input (a parallel axis) gives an unconstrained value (its designs ignore it)
         if not isinstance(x, AIn):
             raise TypeError("convert_recip() takes a raw input")
+        if self.sem.convert == "phase1":
+            # the engines run the phase-1 converter on binary64's directed 1/x: two roundings
+            # that do not compose into one phase-1 step of the exact 1/x (its error and zero
+            # facts are relative to the converter's own input), so no fact here would be sound
+            raise InvalidParameter("--convert", "ieee for a design that takes the ray direction "
+                                   "(convert_recip): the prover has no model of the phase-1 "
+                                   "converter on binary64's 1/x", "phase1")
         finite = z3.Not(z3.Or(x.pinf, x.ninf))
         fin = self._rounded(1 / x.r, rnd, flush=self.sem.ftz_convert, kind="convert",
                             zero_neg=x.neg, guard=finite)
