@@ -136,7 +136,7 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
               help="Fraction bits M (FloPoCo's wF), 1..52; a list or range proves each.")
 @click.option("--exp", "exp", default="11", show_default=True, help="Exponent bits E, 2..11.")
 @click.option("--subnormals", type=click.Choice(["ieee", "ftz", "flopoco"]), default="ieee",
-              show_default=True, help="ieee or ftz (flopoco: not yet proved; see --datapath).")
+              show_default=True, help="ieee, ftz, or flopoco (FloPoCo's range; the whole datapath: --datapath).")
 @click.option("--algorithm", "algorithm", default="interval", show_default=True,
               help="A built-in (raabb algorithms) or path/to/file.py:function.")
 @click.option("--inputs", "inputs", default="float64", show_default=True,
