@@ -61,10 +61,7 @@ def test_decided_vectors_keep_their_decision_at_every_wider_width(mixed, alg, e,
     assert decided > 0.3 * total      # not vacuous
 
 
-# FloPoCo's E = 11 range is wider than binary64's, so the emulation there runs on gmpy2
-# vector by vector (about 10 minutes on 2 loaded cores): that case is in the slow set
-@pytest.mark.parametrize("alg,e", [("interval", 8), ("robust", 5),
-                                   pytest.param("interval", 11, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("alg,e", [("interval", 11), ("interval", 8), ("robust", 5)])
 def test_decided_vectors_keep_their_decision_under_flopoco(mixed, alg, e):
     """The claim under FloPoCo's datapath (its range, overflow to inf, phase-1 converter)."""
     sem = Semantics(overflow="inf", convert="phase1", zero_sign="rne")
