@@ -141,7 +141,9 @@ def test_whole_test_plugins_are_proved_by_w_and_refuted_too():
     """W is a first-class route: robust as one whole-test function is PROVED (W unsat, no
     glue needed), the printed variant refuted with a replayed counterexample."""
     robust = _case("whole test: robust").build()
-    v = prove(robust, Format(5, 2), DEFAULT, **QUICK)
+    # W alone carries this proof: about 20 s of z3 quiet, past the 120 s default box on a
+    # machine at load 5 (seen once in CI), so a wider box here
+    v = prove(robust, Format(5, 2), DEFAULT, **QUICK, timeout=600)
     assert v.verdict == "proved", v.reason
     assert [lm.lemma for lm in v.lemmas] == ["W"] and v.glue["mechanical"]
     printed = _case("whole test: printed").build()

@@ -221,12 +221,15 @@ def test_ctrl_c_stops_a_hanging_plugin(tmp_path):
                           "hang.py:axis"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True, env=_env(tmp_path), cwd=tmp_path)
     kids: set[int] = set()
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and not any(
-            "raabb-plugin-run" in _cmdline(k) or _alive(k) for k in kids - {p.pid}):
+    # wait for the plug-in to be stuck: a descendant spinning (0.5 s of CPU), not merely
+    # started -- a signal during start-up tests something else, and on a loaded machine
+    # start-up alone can take tens of seconds
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not any(_cpu_seconds(k) >= 0.5
+                                                  for k in kids - {p.pid}):
         time.sleep(0.3)
         kids |= _descendants(p.pid)
-    time.sleep(1.0)
+    assert any(_cpu_seconds(k) >= 0.5 for k in kids - {p.pid}), "the plug-in never ran"
     kids |= _descendants(p.pid)
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
@@ -236,11 +239,13 @@ def test_ctrl_c_stops_a_hanging_plugin(tmp_path):
     assert _eventually(lambda: not any(_alive(k) for k in kids), 10)
 
 
-def _cmdline(pid: int) -> str:
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of a live process (0 if it is gone)."""
     try:
-        return pathlib.Path(f"/proc/{pid}/cmdline").read_text().replace("\0", " ")
+        fields = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     except OSError:
-        return ""
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def test_guard_names_the_plugin_and_its_line():
