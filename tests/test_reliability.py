@@ -217,9 +217,13 @@ def test_ctrl_c_stops_a_hanging_plugin(tmp_path):
     """SIGINT to `raabb sweep` running a plug-in stuck in a loop: exit 130 within the
     stop grace period, and the plug-in's process is gone."""
     (tmp_path / "hang.py").write_text(HANG_AXIS)
+    # SIGINT at its default in the child even when this run inherited it ignored (a
+    # background job of a non-interactive shell, nohup ... &): Python keeps an ignored
+    # SIGINT ignored, as a background job should, and the test would wait for nothing
     p = subprocess.Popen([*RAABB, "sweep", "--mant", "3", "--n", "100", "--algorithm",
                           "hang.py:axis"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, env=_env(tmp_path), cwd=tmp_path)
+                         text=True, env=_env(tmp_path), cwd=tmp_path,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     kids: set[int] = set()
     # wait for the plug-in to be stuck: a descendant spinning (0.5 s of CPU), not merely
     # started -- a signal during start-up tests something else, and on a loaded machine
