@@ -81,7 +81,7 @@ def run_suite(formats: list[str] | None, timeout: float, out: list) -> dict:
             try:
                 alg = case.build()
                 v = prove(alg, fmt, Semantics(), **_prove_kw(
-                    jobs=2, use_cache=False, timeout=timeout, glue_timeout=3.0))
+                    jobs=2, use_cache=False, timeout=timeout))
                 got, reason = v.verdict, v.reason
             except Exception as e:   # a suite case the prover rejects: recorded, not hidden
                 got, reason = "error", f"{type(e).__name__}: {e}"

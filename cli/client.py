@@ -220,7 +220,8 @@ class Client:
               inputs: Format = FLOAT64, *, timeout: float = 120.0, jobs: int = 2,
               crosscheck: float = 2.0, search_budget: float = 20.0, use_cache: bool = True,
               second_solver: str | None = None, second_timeout: float = 30.0,
-              glue_timeout: float = 3.0, deadline: float | None = None) -> Verdict:
+              glue_timeout: float = 0.0, deadline: float | None = None,
+              crosscheck_goals="miss") -> Verdict:
         """:func:`proofs.prover.prove` on the server; the same arguments, the same Verdict.
 
         ``deadline`` (s) bounds the call; default ``timeout`` + 30 s. Past it the server
@@ -233,7 +234,10 @@ class Client:
                                     crosscheck_seconds=crosscheck, search_seconds=search_budget,
                                     no_cache=not use_cache, second_solver=second_solver or "",
                                     second_timeout_seconds=second_timeout,
-                                    glue_timeout_seconds=glue_timeout))
+                                    glue_timeout_seconds=glue_timeout,
+                                    crosscheck_goals=(",".join(crosscheck_goals)
+                                                      if isinstance(crosscheck_goals, (tuple, list))
+                                                      else crosscheck_goals)))
         resp = self._unary(self._stub.Prove, req,
                            self._deadline(deadline, timeout + PROVE_DEADLINE_SLACK))
         return wire.verdict_from_pb(resp)

@@ -68,9 +68,12 @@ def campaign_group() -> None:
                    "side by side].")
 @click.option("--crosscheck", type=float, default=None,
               help="Time box (s) of each bit-precise cross-check [new: 2].")
+@click.option("--crosscheck-goals", default=None,
+              help="Which cross-checks: miss, all, or a comma list (raabb prove --help) "
+                   "[new: miss].")
 @click.option("--search", "search_budget", type=float, default=None,
               help="Seconds of counterexample search [new: 20].")
-@click.option("--glue-timeout", type=float, default=None, help="Time box of W (s) [new: 3].")
+@click.option("--glue-timeout", type=float, default=None, help="Time box of W (s) [new: 0].")
 @click.option("--solver", "second_solver", type=click.Choice(["cvc5", "bitwuzla"]),
               default=None, help="A second solver for every query it can answer.")
 @click.option("--retry-unknown", is_flag=True,
@@ -86,7 +89,7 @@ def campaign_group() -> None:
 def run_cmd(name: str, store_path: str, algorithm: str | None, exp_: str | None,
             mant: str | None, semantics: str | None, inputs: str | None,
             timeout: float | None, jobs: int | None, crosscheck: float | None,
-            search_budget: float | None, glue_timeout: float | None,
+            crosscheck_goals: str | None, search_budget: float | None, glue_timeout: float | None,
             second_solver: str | None, retry_unknown: bool, no_cache: bool, quiet: bool,
             as_json: bool, **kw: Any) -> None:
     """Run campaign NAME, or continue it: every task not yet in the store.
@@ -115,7 +118,7 @@ def run_cmd(name: str, store_path: str, algorithm: str | None, exp_: str | None,
              "inputs": inputs}
     options = {"timeout": timeout, "jobs": jobs, "crosscheck": crosscheck,
                "search_budget": search_budget, "glue_timeout": glue_timeout,
-               "second_solver": second_solver}
+               "second_solver": second_solver, "crosscheck_goals": crosscheck_goals}
     stored = store.spec(name)
     if stored is not None and all(v is None for v in given.values()) \
             and all(v is None for v in options.values()):

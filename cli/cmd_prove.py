@@ -147,7 +147,11 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
               help="Seconds for each format's proof (queries, cross-checks and search).")
 @click.option("--jobs", type=int, default=2, show_default=True, help="Queries solved in parallel.")
 @click.option("--crosscheck", type=float, default=2.0, show_default=True,
-              help="Time box (s) of each bit-precise special-value cross-check; 0: none.")
+              help="Time box (s) of each bit-precise cross-check; 0: none.")
+@click.option("--crosscheck-goals", default="miss", show_default=True,
+              help="Which bit-precise cross-checks: miss (an alive axis raising its miss "
+                   "flag), all, or a comma list of miss, nan-near, nan-far, far-nonpositive, "
+                   "near-plus-inf.")
 @click.option("--search", "search_budget", type=float, default=20.0, show_default=True,
               help="Seconds of counterexample search after a lemma fails over the reals.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON (schema raabb.prove/1).")
@@ -159,9 +163,10 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
                    "bit-precise ones); a disagreement with z3 is an error, never a verdict.")
 @click.option("--solver-timeout", type=float, default=30.0, show_default=True,
               help="The second solver's time box per query (s).")
-@click.option("--glue-timeout", type=float, default=3.0, show_default=True,
+@click.option("--glue-timeout", type=float, default=0.0, show_default=True,
               help="Time box (s) of W, the whole theorem in one query, run beside the lemmas "
-                   "to check the glue mechanically; 0: not run.")
+                   "as a second mechanical check of the glue (G checks it either way); 0: "
+                   "not run.")
 @click.option("--table", is_flag=True,
               help="One line per format: verdict, proof time and the estimator's false-hit "
                    "rate beside it (with --json, a list).")
@@ -178,7 +183,7 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
 @server_option
 @handle_errors
 def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosscheck,
-              search_budget, as_json, export_smt2, no_cache, glue_timeout, table, table_n, plot,
+              crosscheck_goals, search_budget, as_json, export_smt2, no_cache, glue_timeout, table, table_n, plot,
               second_solver, solver_timeout, in_flight, server, **kw):
     """Prove that ALGORITHM never falsely misses at each format, or show a counterexample.
 
@@ -248,6 +253,10 @@ def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosschec
                    search_budget=search_budget, use_cache=not no_cache,
                    second_solver=second_solver, second_timeout=solver_timeout,
                    glue_timeout=glue_timeout)
+    from proofs.prover import DEFAULT_CROSS_GOALS, parse_cross_goals
+    goals = parse_cross_goals(crosscheck_goals)
+    if goals != DEFAULT_CROSS_GOALS:
+        options["crosscheck_goals"] = goals
 
     def emit(v) -> None:
         verdicts.append(v)

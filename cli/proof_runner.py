@@ -68,9 +68,11 @@ def spec_of(alg: Algorithm, source: tuple[str, str, str] | None) -> tuple:
 
 
 def cached_verdict(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, *,
-                   crosscheck: float, second_solver: str | None = None) -> Verdict | None:
+                   crosscheck: float, second_solver: str | None = None,
+                   crosscheck_goals=prover.DEFAULT_CROSS_GOALS) -> Verdict | None:
     """The cached verdict :func:`prover.prove` would return, or None (prover.cached)."""
-    return prover.cached(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver)
+    return prover.cached(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver,
+                         crosscheck_goals=crosscheck_goals)
 
 
 def prove_in_process(alg: Algorithm, source: tuple[str, str, str] | None, fmt: Format,

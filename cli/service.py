@@ -93,7 +93,7 @@ MAX_CHECK_VECTORS = 1_000_000
 #: the defaults of `raabb prove` and `raabb sweep` for unset options
 PROVE_TIMEOUT, PROVE_JOBS, PROVE_CROSSCHECK, PROVE_SEARCH = 120.0, 2, 2.0, 20.0
 PROVE_SECOND_TIMEOUT = 30.0
-PROVE_GLUE = 3.0
+PROVE_GLUE = 0.0   # W off by default, as raabb prove (proofs/prover.py: prove)
 SWEEP_JOBS = 1
 #: a proof's time budget is clipped to the client's deadline plus this (s), so the parts of
 #: a proof that poll no should_stop (in-process solver calls) end soon after the deadline
@@ -464,11 +464,17 @@ class VerifierServicer(pb_grpc.VerifierServicer):
         if not (math.isfinite(glue) and 0 <= glue <= 3600):
             raise FieldError("options.glue_timeout_seconds", "options.glue_timeout_seconds must "
                              f"be seconds in 0..3600; got {glue!r}")
+        from proofs.prover import parse_cross_goals
+        try:
+            goals = parse_cross_goals(o.crosscheck_goals or "miss")
+        except InvalidParameter as e:
+            raise FieldError("options.crosscheck_goals", "options.crosscheck_goals must be "
+                             f"{e.allowed}; got {o.crosscheck_goals!r}") from None
         # last: a plug-in is loaded (isolated) only once every other field is valid
         alg = self._algorithm(request.algorithm, "algorithm", call)
         if not o.no_cache:
             v = proof_runner.cached_verdict(alg, fmt, sem, inputs, crosscheck=crosscheck,
-                                            second_solver=second)
+                                            second_solver=second, crosscheck_goals=goals)
             if v is not None:
                 return wire.verdict_to_pb(v)
         remaining = call.remaining()
@@ -487,14 +493,16 @@ class VerifierServicer(pb_grpc.VerifierServicer):
                 v = self._prove_on_cluster(
                     self._ref(a), fmt, sem, inputs, call, timeout=timeout, jobs=jobs,
                     crosscheck=crosscheck, search_budget=search, use_cache=not o.no_cache,
-                    second_solver=second, second_timeout=second_timeout, glue_timeout=glue)
+                    second_solver=second, second_timeout=second_timeout, glue_timeout=glue,
+                    crosscheck_goals=goals)
                 if call.deadline_passed():
                     raise Cancelled("the proof ended after the deadline")
                 return wire.verdict_to_pb(v)
             v = proof_runner.prove_in_process(
                 alg, source, fmt, sem, inputs, should_stop=call.should_stop, timeout=timeout,
                 jobs=jobs, crosscheck=crosscheck, search_budget=search, use_cache=not o.no_cache,
-                second_solver=second, second_timeout=second_timeout, glue_timeout=glue)
+                second_solver=second, second_timeout=second_timeout, glue_timeout=glue,
+                crosscheck_goals=goals)
         if call.deadline_passed():
             raise Cancelled("the proof ended after the deadline")
         return wire.verdict_to_pb(v)

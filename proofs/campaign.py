@@ -67,7 +67,8 @@ SEMANTICS: dict[str, tuple[str, Semantics]] = {
 ALL_SEMANTICS = ("default", "propagate", "ternary+0*inf=0", "ftz-plain", "ftz-directed")
 #: the proof options a campaign fixes (prove()'s keyword arguments) and their defaults
 OPTIONS = {"timeout": 120.0, "jobs": 1, "crosscheck": 2.0, "search_budget": 20.0,
-           "glue_timeout": 3.0, "second_solver": None, "second_timeout": 30.0}
+           "glue_timeout": 0.0, "second_solver": None, "second_timeout": 30.0,
+           "crosscheck_goals": "miss"}
 
 
 # --- the axes -------------------------------------------------------------------------------
@@ -146,6 +147,7 @@ def check_options(options: dict) -> dict:
     if isinstance(out["jobs"], bool) or not isinstance(out["jobs"], int) \
             or not 1 <= out["jobs"] <= 64:
         raise InvalidParameter("--jobs", "an integer in 1..64", out["jobs"])
+    out["crosscheck_goals"] = ",".join(prover.parse_cross_goals(out["crosscheck_goals"]))
     return out
 
 
@@ -173,13 +175,15 @@ def key_algorithm(ref: tuple) -> Any:
 def task_key(alg: Any, fmt: Format, sem: Semantics, inputs: Format, options: dict) -> str | None:
     """The proof-cache key of a task (None: an algorithm the cache cannot identify)."""
     path = prover._cache_path(alg, fmt, sem, inputs, crosscheck=options["crosscheck"],
-                              second_solver=options["second_solver"])
+                              second_solver=options["second_solver"],
+                              crosscheck_goals=options.get("crosscheck_goals", "miss"))
     return None if path is None else path.stem
 
 
 def _cache_file(alg: Any, fmt: Format, sem: Semantics, inputs: Format, options: dict):
     return prover._cache_path(alg, fmt, sem, inputs, crosscheck=options["crosscheck"],
-                              second_solver=options["second_solver"])
+                              second_solver=options["second_solver"],
+                              crosscheck_goals=options.get("crosscheck_goals", "miss"))
 
 
 def read_cache(alg: Any, fmt: Format, sem: Semantics, inputs: Format, options: dict

@@ -53,6 +53,27 @@ SCHEMA = "raabb.prove/1"
 CASES = ("parallel", "pos-below", "pos-inside", "pos-above", "neg-below", "neg-inside",
          "neg-above")
 CROSS_GOALS = ("miss", "nan-near", "nan-far", "far-nonpositive", "near-plus-inf")
+#: the cross-checks run by default. X[miss] is the one the theorem is about (an alive axis
+#: raising its miss flag) and it usually finishes in 0.4-2 s. The four special-value goals
+#: are corroboration of the NaN/sign reasoning the lemmas already prove; measured at 21
+#: formats (robust, E = 5, 8, 11, M = 1..23, 10 s boxes) each finished at only some
+#: formats, in 1-10 s, and in 2 s boxes they cost 3-5 s per proof for mostly "unknown".
+#: They run with --crosscheck-goals all.
+DEFAULT_CROSS_GOALS = ("miss",)
+
+
+def parse_cross_goals(spec) -> tuple[str, ...]:
+    """``miss``, ``all`` or a comma list of CROSS_GOALS (InvalidParameter otherwise)."""
+    if isinstance(spec, (tuple, list)):
+        goals = tuple(spec)
+    elif spec == "all":
+        goals = CROSS_GOALS
+    else:
+        goals = tuple(g.strip() for g in str(spec).split(",") if g.strip())
+    if not goals or any(g not in CROSS_GOALS for g in goals):
+        raise InvalidParameter("--crosscheck-goals", "all, or a comma list of "
+                               + ", ".join(CROSS_GOALS), spec)
+    return tuple(g for g in CROSS_GOALS if g in goals)
 
 
 def solver_version() -> str:
@@ -545,19 +566,27 @@ def cache_key(alg_key: str, fmt: Format, sem: Semantics, inputs: Format, options
 
 
 def _cache_path(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, *,
-                crosscheck: float, second_solver: str | None) -> pathlib.Path | None:
+                crosscheck: float, second_solver: str | None,
+                crosscheck_goals=DEFAULT_CROSS_GOALS) -> pathlib.Path | None:
     alg_key = algorithm_key(alg)
     if alg_key is None:
         return None                                    # an unidentifiable definition
     options = {"crosscheck": crosscheck > 0, "second_solver": second_solver}
+    goals = parse_cross_goals(crosscheck_goals)
+    if crosscheck > 0 and goals != DEFAULT_CROSS_GOALS:
+        # entries written before the default became X[miss] alone ran all five goals (a
+        # superset): they stay valid for the default, and a wider set gets its own key
+        options["crosscheck_goals"] = list(goals)
     return cache_dir() / f"{cache_key(alg_key, fmt, sem, inputs, options)}.json"
 
 
 def cached(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
            inputs: Format = FLOAT64, *, crosscheck: float = 2.0,
-           second_solver: str | None = None) -> "Verdict | None":
+           second_solver: str | None = None,
+           crosscheck_goals=DEFAULT_CROSS_GOALS) -> "Verdict | None":
     """The verdict prove() would return from its cache, or None (no entry, or unreadable)."""
-    path = _cache_path(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver)
+    path = _cache_path(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver,
+                       crosscheck_goals=crosscheck_goals)
     return _read_cache(path, alg, fmt, sem, inputs)
 
 
@@ -639,7 +668,8 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
           crosscheck: float = 2.0, search_budget: float = 20.0,
           export_smt2: str | None = None, use_cache: bool = True,
           second_solver: str | None = None, second_timeout: float = 30.0,
-          glue_timeout: float = 3.0, route: str = "auto",
+          glue_timeout: float = 0.0, route: str = "auto",
+          crosscheck_goals=DEFAULT_CROSS_GOALS,
           should_stop: Callable[[], bool] | None = None,
           on_progress: Callable[[int, int], None] | None = None) -> Verdict:
     """Prove no false miss for ``alg`` at ``fmt`` and ``sem``, or find a counterexample.
@@ -648,6 +678,8 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
         timeout: seconds for the whole proof (lemma queries, cross-checks and search).
         jobs: queries solved in parallel (worker processes).
         crosscheck: time box per bit-precise cross-check query, seconds (0: none).
+        crosscheck_goals: which cross-checks: ``("miss",)`` (default), ``"all"`` or a
+            comma list of CROSS_GOALS (see DEFAULT_CROSS_GOALS for why).
         search_budget: seconds of counterexample search after an abstract failure.
         export_smt2: a directory to write every query to (SMT-LIB 2).
         use_cache: read and write the proof cache.
@@ -655,7 +687,10 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
             answer; a disagreement with z3 raises :class:`SolverError` (queries saved).
         second_timeout: its time box per query, seconds.
         glue_timeout: time box of W, the whole theorem in one query, run beside the lemmas of
-            a decomposed algorithm to check the glue mechanically (0: not run).
+            a decomposed algorithm as a second mechanical check of the glue (0, the default:
+            not run; G checks the glue mechanically either way). Measured: robust's W did
+            not finish in 10 s at any of 21 formats (E = 5, 8, 11, M = 1..23), so a few
+            seconds' box only cost time. A whole-test plug-in's proof is W (--timeout).
         route: ``auto`` (the contracts in order: exact, format-value, relative slack, pair)
             or ``rn`` (after the base-model lemmas, straight to the relative-slack contract,
             then the search: for round-to-nearest designs, which the exact and format
@@ -678,7 +713,9 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
         raise InvalidParameter("--solver", "one of " + ", ".join(SOLVERS), second_solver)
     t_start = time.monotonic()
     deadline = t_start + timeout
-    cpath = _cache_path(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver)
+    goals = parse_cross_goals(crosscheck_goals)
+    cpath = _cache_path(alg, fmt, sem, inputs, crosscheck=crosscheck, second_solver=second_solver,
+                        crosscheck_goals=goals)
     if use_cache:
         v = _read_cache(cpath, alg, fmt, sem, inputs)
         if v is not None:
@@ -693,7 +730,7 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
                               export_smt2=export_smt2, should_stop=should_stop,
                               on_progress=on_progress, second_solver=second_solver,
                               second_timeout=second_timeout, glue_timeout=glue_timeout,
-                              route=route)
+                              route=route, crosscheck_goals=goals)
     verdict.conformance = conformance
     verdict.seconds = time.monotonic() - t_start
     if use_cache and cpath is not None and verdict.verdict != "unknown":
@@ -756,8 +793,10 @@ class _Proof:
                  deadline: float, jobs: int, crosscheck: float, search_budget: float,
                  export_smt2: str | None, should_stop, on_progress,
                  second_solver: str | None = None, second_timeout: float = 30.0,
-                 glue_timeout: float = 0.0, route: str = "auto") -> None:
+                 glue_timeout: float = 0.0, route: str = "auto",
+                 crosscheck_goals: tuple = DEFAULT_CROSS_GOALS) -> None:
         self.route_hint = route
+        self.cross_goals = crosscheck_goals
         self.alg, self.fmt, self.sem, self.inputs = alg, fmt, sem, inputs
         self.deadline, self.jobs, self.crosscheck = deadline, jobs, crosscheck
         # the queries stop early enough to leave the counterexample search its budget (at
@@ -1033,7 +1072,7 @@ class _Proof:
         out = []
         if self.crosscheck > 0 and z3_sort_trusted(self.inputs.exp_bits, self.inputs.precision):
             out += [dict(self.base, kind="cross", goal=g, timeout=self.crosscheck)
-                    for g in CROSS_GOALS]
+                    for g in self.cross_goals]
         elif self.crosscheck > 0:
             # the lemmas do not need z3's FP sorts; the corroboration would, and z3 gets
             # this input format's subnormals wrong (raabb/backends/z3.py)

@@ -180,7 +180,7 @@ class Vector(_message.Message):
     def __init__(self, origin: _Optional[_Iterable[float]] = ..., inv_dir: _Optional[_Iterable[float]] = ..., box_min: _Optional[_Iterable[float]] = ..., box_max: _Optional[_Iterable[float]] = ..., parallel: _Optional[_Iterable[bool]] = ..., origin_hex: _Optional[_Iterable[str]] = ..., inv_dir_hex: _Optional[_Iterable[str]] = ..., box_min_hex: _Optional[_Iterable[str]] = ..., box_max_hex: _Optional[_Iterable[str]] = ...) -> None: ...
 
 class ProveOptions(_message.Message):
-    __slots__ = ("timeout_seconds", "jobs", "crosscheck_seconds", "search_seconds", "no_cache", "second_solver", "second_timeout_seconds", "glue_timeout_seconds")
+    __slots__ = ("timeout_seconds", "jobs", "crosscheck_seconds", "search_seconds", "no_cache", "second_solver", "second_timeout_seconds", "glue_timeout_seconds", "crosscheck_goals")
     TIMEOUT_SECONDS_FIELD_NUMBER: _ClassVar[int]
     JOBS_FIELD_NUMBER: _ClassVar[int]
     CROSSCHECK_SECONDS_FIELD_NUMBER: _ClassVar[int]
@@ -189,6 +189,7 @@ class ProveOptions(_message.Message):
     SECOND_SOLVER_FIELD_NUMBER: _ClassVar[int]
     SECOND_TIMEOUT_SECONDS_FIELD_NUMBER: _ClassVar[int]
     GLUE_TIMEOUT_SECONDS_FIELD_NUMBER: _ClassVar[int]
+    CROSSCHECK_GOALS_FIELD_NUMBER: _ClassVar[int]
     timeout_seconds: float
     jobs: int
     crosscheck_seconds: float
@@ -197,7 +198,8 @@ class ProveOptions(_message.Message):
     second_solver: str
     second_timeout_seconds: float
     glue_timeout_seconds: float
-    def __init__(self, timeout_seconds: _Optional[float] = ..., jobs: _Optional[int] = ..., crosscheck_seconds: _Optional[float] = ..., search_seconds: _Optional[float] = ..., no_cache: _Optional[bool] = ..., second_solver: _Optional[str] = ..., second_timeout_seconds: _Optional[float] = ..., glue_timeout_seconds: _Optional[float] = ...) -> None: ...
+    crosscheck_goals: str
+    def __init__(self, timeout_seconds: _Optional[float] = ..., jobs: _Optional[int] = ..., crosscheck_seconds: _Optional[float] = ..., search_seconds: _Optional[float] = ..., no_cache: _Optional[bool] = ..., second_solver: _Optional[str] = ..., second_timeout_seconds: _Optional[float] = ..., glue_timeout_seconds: _Optional[float] = ..., crosscheck_goals: _Optional[str] = ...) -> None: ...
 
 class ProveRequest(_message.Message):
     __slots__ = ("format", "algorithm", "semantics", "inputs", "options")
