@@ -33,7 +33,7 @@ demo: venv-check $(STAMP)
 	$(BIN)/raabb prove --mant 7 --exp 8 --algorithm naive --no-cache; test $$? -eq 1
 
 test: venv-check $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -m "not slow" --durations=25
 
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q

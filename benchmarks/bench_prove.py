@@ -113,8 +113,13 @@ def run_builtins(names: list[str], mants: list[int], out: list, only: set | None
                     for m in mants:
                         fmt = Format(e, m, sub)
                         v, secs = timed_prove(alg, fmt, sem)
+                        worst = max(v.lemmas, key=lambda lm: lm.seconds, default=None)
                         out.append({"algorithm": name, "format": fmt.name, "semantics": sname,
-                                    "verdict": v.verdict, "seconds": round(secs, 3)})
+                                    "verdict": v.verdict, "seconds": round(secs, 3),
+                                    # the slowest query: where an outlier's time went
+                                    "slowest_query": None if worst is None else
+                                    f"{worst.lemma} {worst.case} {worst.status} "
+                                    f"{worst.seconds:.2f} s"})
                         groups.setdefault((name, sname, e), []).append(secs)
                         print(f"{name:10s} {fmt.name:12s} {sname:16s} {v.verdict:14s} "
                               f"{secs:7.2f} s", flush=True)

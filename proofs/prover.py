@@ -609,6 +609,13 @@ MIN_QUERY_SECONDS = 0.05
 COLLECT_GRACE = 0.25
 
 
+def _submit_rank(task: dict) -> int:
+    """Submission order of a round's queries (expected cost, longest first)."""
+    if task["kind"] in ("whole", "cross"):
+        return 0
+    return {"A-far": 1, "A-near": 2}.get(task.get("lemma", ""), 3)
+
+
 class _Pool:
     """A fork pool over one proof's tasks that can be terminated at once.
 
@@ -859,7 +866,12 @@ class _Proof:
         pool = _Pool(min(self.jobs, len(tasks)), tasks)
         terminate = True
         try:
-            pending = {i: pool.submit(i) for i in range(len(tasks))}
+            # longest first, so the two workers finish together (measured per query:
+            # a cross-check runs out a 2 s box where it does not finish, A-far's cases
+            # take the longest of the lemmas, A-miss's the shortest); results stay in
+            # task order
+            order = sorted(range(len(tasks)), key=lambda i: _submit_rank(tasks[i]))
+            pending = {i: pool.submit(i) for i in order}
             results = _wait(pending, self.query_deadline + COLLECT_GRACE, self.should_stop,
                             self.on_progress, self.done, self.planned, enough)
             terminate = any(r.get("detail") in ("timeout", NOT_NEEDED) for r in results.values())
