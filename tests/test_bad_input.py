@@ -161,6 +161,8 @@ CLI = [
     (["prove", "--mant", "3", "--timeout", "-1"], 2, "--timeout"),
     (["prove", "--mant", "3", "--jobs", "0"], 2, "--jobs"),
     (["prove", "--mant", "3", "--crosscheck", "5000"], 2, "--crosscheck"),
+    (["prove", "--mant", "3", "--crosscheck-goals", "nan"], 2, "--crosscheck-goals"),
+    (["prove", "--mant", "3", "--crosscheck-goals", ","], 2, "--crosscheck-goals"),
     (["prove", "--mant", "3", "--table-n", "-1"], 2, "--table-n"),
     (["prove", "--mant", "3", "--plot", "x.png"], 2, "--plot must be used with --table"),
     (["prove", "--mant", "3", "--table", "--plot", "nodir/x.png"], 2, "--plot"),

@@ -18,6 +18,7 @@ from raabb.arith import AxisInput
 from raabb.backends.numpy import NIn, NumpyArith
 from raabb.errors import Cancelled, InvalidParameter
 from raabb.formats import FLOAT16, FLOAT64, Format, Semantics
+from proofs import prover
 from proofs.prover import prove
 from proofs.search import replay
 
@@ -291,6 +292,26 @@ def test_cli_proved_exit_code_and_json():
               "semantics", "lemmas", "solver", "route"):
         assert k in d
     assert d["verdict"] == "proved" and d["frac_bits"] == 4 and d["exp_bits"] == 5
+
+
+def test_the_default_cross_check_is_x_miss_and_all_runs_the_five():
+    """By default one bit-precise cross-check (X[miss]) and no W; --crosscheck-goals all
+    adds the four special-value goals, and the two settings are cached apart."""
+    r = _cli("--mant", "3", "--exp", "5", "--algorithm", "robust", "--json", "--no-cache")
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.output)
+    assert [lm["lemma"] for lm in d["lemmas"] if lm["kind"] == "bit-precise"] == ["X[miss]"]
+    assert d["glue"]["W"] == "not run" and d["glue"]["mechanical"]
+    r = _cli("--mant", "3", "--exp", "5", "--algorithm", "robust", "--json", "--no-cache",
+             "--crosscheck-goals", "all", "--crosscheck", "0.5")
+    assert r.exit_code == 0, r.output
+    xs = [lm["lemma"] for lm in json.loads(r.output)["lemmas"] if lm["kind"] == "bit-precise"]
+    assert xs == [f"X[{g}]" for g in prover.CROSS_GOALS]
+    alg = algorithms.get("robust")
+    keys = {prover._cache_path(alg, Format(5, 3), Semantics(), FLOAT64, crosscheck=2.0,
+                               second_solver=None, crosscheck_goals=g)
+            for g in ("miss", ("miss",), "all", "miss,nan-far")}
+    assert len(keys) == 3
 
 
 def test_cli_counterexample_exit_code_and_hex_fields():

@@ -462,6 +462,7 @@ PROVE_BAD = [
     (dict(options=pb.ProveOptions(timeout_seconds=-1)), "options.timeout_seconds"),
     (dict(options=pb.ProveOptions(timeout_seconds=math.inf)), "options.timeout_seconds"),
     (dict(options=pb.ProveOptions(crosscheck_seconds=4000)), "options.crosscheck_seconds"),
+    (dict(options=pb.ProveOptions(crosscheck_goals="miss,nan")), "options.crosscheck_goals"),
     (dict(options=pb.ProveOptions(search_seconds=math.nan)), "options.search_seconds"),
     (dict(options=pb.ProveOptions(second_solver="yices")), "options.second_solver"),
     (dict(options=pb.ProveOptions(second_timeout_seconds=0)), "options.second_timeout_seconds"),
