@@ -78,6 +78,8 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
                    f"axis meets it: {contract_meaning(v.contract)} (docs/json.md)")
     if v.glue:
         out.append(f"glue: {v.glue['text']}")
+    if v.format_free:
+        out.append(f"scope: {v.format_free['text']}")
     if v.conformance:
         c = v.conformance
         out.append(f"definition: the engines run what the proof covers (checked on "
@@ -98,6 +100,9 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
         bad = [i.case for i in items if i.status != "proved" and i.case != "-"]
         more = f" (not proved: {', '.join(bad)})" if bad else ""
         note = ""
+        ff = sum(i.scope == "format-free" for i in items)
+        if ff:
+            note = ("format-free" if ff == n else f"{ff} of {n} format-free") + " (scope line)"
         if kind == "bit-precise":
             note = {"proved": "bit-precise cross-check: unsat",
                     "violated": "bit-precise cross-check: reachable (witness used)",

@@ -94,6 +94,9 @@ class LemmaResult:
     second: str = ""                # the second solver's answer, if one was asked
     facts: str = ""                 # the rounding model's level: base | rich
     premises: str = ""              # vacuity: sat (non-vacuous) | unknown (undecided)
+    #: format-free (an instance of a lemma proved with symbolic format constants, for every
+    #: format of a class whose constants satisfy its relations) | format (at this format)
+    scope: str = "format"
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -134,6 +137,9 @@ class Verdict:
     glue: dict = dataclasses.field(default_factory=dict)
     #: the check that the engines run what the proof covers (proofs/conformance.py)
     conformance: dict = dataclasses.field(default_factory=dict)
+    #: which base per-axis lemmas were format-free instances and which per format, and why
+    #: (_Proof.format_free; {} for a proof that did not consider it)
+    format_free: dict = dataclasses.field(default_factory=dict)
 
     @property
     def exit_code(self) -> int:
@@ -147,6 +153,7 @@ class Verdict:
              "seconds": round(self.seconds, 4), "solver": self.solver,
              "contract": self.contract, "route": self.route, "cached": self.cached,
              "glue": self.glue, "conformance": self.conformance,
+             "format_free": self.format_free,
              "vacuity": self.vacuity, "lemmas": [x.as_dict() for x in self.lemmas]}
         if self.counterexample is not None:
             d["counterexample"] = self.counterexample.as_dict()
@@ -168,7 +175,7 @@ class Verdict:
                    [LemmaResult(**x) for x in d["lemmas"]], d.get("contract", ""), cx,
                    d.get("reason", ""), True, d.get("route", ""),
                    d.get("solver", solver_version()), d.get("glue", {}),
-                   d.get("conformance", {}))
+                   d.get("conformance", {}), d.get("format_free", {}))
 
     @property
     def vacuity(self) -> dict:
@@ -406,11 +413,17 @@ def _solve_axis(task: dict, t0: float) -> dict:
 
     c = Contract.parse(task["contract"])
     key = ("axis", task["lemma"], task["contract"], task["facts"])
-    q = _built(key, lambda: axis_query(task["alg"], task["fmt"], task["sem"], task["inputs"], c,
-                                       task["lemma"], facts=task["facts"]))
+    # a format-free task carries its symbolic query (built in the parent, which hashed it
+    # for the cache key; the fork hands it over) and the relations of its class
+    q = task.get("query") or _built(key, lambda: axis_query(
+        task["alg"], task["fmt"], task["sem"], task["inputs"], c, task["lemma"],
+        facts=task["facts"]))
     h = q.inputs[0]
     name = f"{q.name}-{task['contract']}-{task['facts']}-{task['case']}"
-    out, m = _solve_abstract(task, q, [_case_constraint(task["case"], h)], name, t0)
+    if task.get("query") is not None:
+        name += "-format-free"
+    extra = [_case_constraint(task["case"], h), *task.get("relations", ())]
+    out, m = _solve_abstract(task, q, extra, name, t0)
     if m is not None:
         out["witness"] = _model_inputs(m, h)
     return out
@@ -676,7 +689,7 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
           export_smt2: str | None = None, use_cache: bool = True,
           second_solver: str | None = None, second_timeout: float = 30.0,
           glue_timeout: float = 0.0, route: str = "auto",
-          crosscheck_goals=DEFAULT_CROSS_GOALS,
+          crosscheck_goals=DEFAULT_CROSS_GOALS, format_free: bool = True,
           should_stop: Callable[[], bool] | None = None,
           on_progress: Callable[[int, int], None] | None = None) -> Verdict:
     """Prove no false miss for ``alg`` at ``fmt`` and ``sem``, or find a counterexample.
@@ -702,6 +715,11 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
             or ``rn`` (after the base-model lemmas, straight to the relative-slack contract,
             then the search: for round-to-nearest designs, which the exact and format
             contracts cannot prove; the pair contract's slow queries are not tried).
+        format_free: prove the base per-axis lemmas format-free where (fmt, sem, inputs) is
+            in a class of raabb.backends.abstract.FORMAT_RELATIONS, and reuse those results
+            from the cache at every format of the class (with use_cache only: without the
+            store a format-free proof would be redone at every format). See
+            :meth:`_Proof.format_free`.
         should_stop: polled; when it returns true the work stops (raises Cancelled).
         on_progress: called as (queries done, queries planned).
     """
@@ -737,7 +755,8 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
                               export_smt2=export_smt2, should_stop=should_stop,
                               on_progress=on_progress, second_solver=second_solver,
                               second_timeout=second_timeout, glue_timeout=glue_timeout,
-                              route=route, crosscheck_goals=goals)
+                              route=route, crosscheck_goals=goals,
+                              format_free=format_free and use_cache)
     verdict.conformance = conformance
     verdict.seconds = time.monotonic() - t_start
     if use_cache and cpath is not None and verdict.verdict != "unknown":
@@ -789,6 +808,68 @@ RICH_NOTE = ("; rich facts where needed (error bounds, monotonicity, rounded val
              "format values)")
 
 
+#: the schema of a format-free cache entry, and the time box of one format-free query (it is
+#: solved once per class; robust's take 0.3-3 s; a box ran out falls back per format)
+FORMAT_FREE_SCHEMA = "raabb.formatfree/1"
+FORMAT_FREE_SECONDS = 30.0
+
+
+def format_free_key(alg_key: str, sem: Semantics, fmt: Format, cls: str, task: dict,
+                    query_texts: list[str], extra: list) -> str:
+    """The key of a format-free result: the algorithm, the semantics, the class, the
+    contract, lemma, case and facts, and a hash of the query itself (its assertions, the
+    case and the relations, as a sorted set of SMT-LIB texts: a conjunction's order does
+    not matter, and the rich facts' order varies with the hash seed), the solver and this
+    package's prover code."""
+    h = hashlib.sha256()
+    for text in sorted({*query_texts, *(e.sexpr() for e in extra)}):
+        h.update(text.encode())
+        h.update(b"\0")
+    blob = json.dumps({"alg": alg_key, "sem": sem.relevant(fmt), "class": cls,
+                       "contract": task["contract"], "lemma": task["lemma"],
+                       "case": task["case"], "facts": task["facts"], "query": h.hexdigest(),
+                       "solver": solver_version(), "code": _prover_code_hash()},
+                      sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def format_free_dir() -> pathlib.Path:
+    """Where format-free results are kept: beside the proof cache."""
+    return cache_dir() / "formatfree"
+
+
+def _read_format_free(key: str) -> dict | None:
+    try:
+        d = json.loads((format_free_dir() / f"{key}.json").read_text())
+    except (OSError, ValueError):
+        return None            # no entry, or a damaged one (rewritten when solved again)
+    return d if isinstance(d, dict) and d.get("schema") == FORMAT_FREE_SCHEMA else None
+
+
+def _write_format_free(key: str, entry: dict) -> None:
+    path = format_free_dir() / f"{key}.json"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        tmp.write_text(json.dumps(entry))
+        tmp.replace(path)
+    except OSError:
+        pass  # a read-only cache only costs time
+
+
+def _ff_result(task: dict, cls: str, entry: dict, seconds: float, *, cached: bool) -> LemmaResult:
+    how = (f"reused (proved at {entry['first_format']} in {entry['seconds']:.2f} s)" if cached
+           else "proved now")
+    return LemmaResult(f"{task['lemma']}[{task['contract']}]", task["case"], "proved", seconds,
+                       detail=f"format-free, class {cls}, {how}: {entry.get('detail', '')}",
+                       facts=task["facts"], premises=entry.get("premises", ""),
+                       scope="format-free")
+
+
+def _names(tasks: list[dict]) -> list[str]:
+    return [f"{t['lemma']} {t['case']}" for t in tasks]
+
+
 def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, **kw) -> Verdict:
     return _Proof(alg, fmt, sem, inputs, **kw).run()
 
@@ -801,8 +882,12 @@ class _Proof:
                  export_smt2: str | None, should_stop, on_progress,
                  second_solver: str | None = None, second_timeout: float = 30.0,
                  glue_timeout: float = 0.0, route: str = "auto",
-                 crosscheck_goals: tuple = DEFAULT_CROSS_GOALS) -> None:
+                 crosscheck_goals: tuple = DEFAULT_CROSS_GOALS,
+                 format_free: bool = False) -> None:
         self.route_hint = route
+        self.use_format_free = format_free
+        #: the verdict's format_free field (set by format_free())
+        self.ff: dict = {}
         self.cross_goals = crosscheck_goals
         self.alg, self.fmt, self.sem, self.inputs = alg, fmt, sem, inputs
         self.deadline, self.jobs, self.crosscheck = deadline, jobs, crosscheck
@@ -855,9 +940,11 @@ class _Proof:
                               f"{self.second}: {r['second']}); no verdict",
                               saved=[r["disagreement"]])
 
-    def run_round(self, tasks: list[dict], enough=None) -> list[dict]:
+    def run_round(self, tasks: list[dict], enough=None, raise_on: bool = True) -> list[dict]:
         """Solve tasks in worker processes; results in task order (timeouts: unknown).
-        ``enough(results by index)`` true ends the round early (see _wait)."""
+        ``enough(results by index)`` true ends the round early (see _wait). ``raise_on``
+        false: a vacuous or bad result is returned, not raised (format-free queries: such a
+        result only sends the lemma back to its per-format query)."""
         if not tasks:
             return []
         for t in tasks:
@@ -880,7 +967,8 @@ class _Proof:
         out = [results.get(i, {"status": "unknown", "seconds": 0.0, "detail": "not run"})
                for i in range(len(tasks))]
         for r in out:
-            self._raise_on(r)
+            if raise_on:
+                self._raise_on(r)
         return out
 
     def record(self, task: dict, r: dict) -> None:
@@ -949,6 +1037,107 @@ class _Proof:
         st, _ = self.solve_here(combine_query(self.alg, self.fmt, self.sem, c), f"C-{c.name}")
         return st
 
+    # --- format-free lemmas (issue 10) ---------------------------------------------------
+    def format_free(self, tasks: list[dict]) -> list[dict]:
+        """Settle the base per-axis lemma tasks that are instances of format-free lemmas;
+        return the others (to be solved at this format, as before).
+
+        Where (fmt, sem, inputs) is in a class of FORMAT_RELATIONS and the class's
+        relations hold at this format (exact rationals), each task's query is built with
+        the format constants symbolic (axis_query(symbolic=True)) and keyed by a hash of
+        its text (format_free_key): a cached unsat is reused; else the symbolic query plus
+        the relations is solved (with its own vacuity check) and the answer cached. Why an
+        unsat there proves the per-format lemma: proofs/no_false_miss.md, "Format-free
+        lemmas". Edge cases:
+
+        * a format-free sat/unknown/vacuous answer never becomes a verdict: the lemma's
+          per-format query runs as before (a sat answer is cached, so later formats go
+          straight to their own query; unknown is not cached, it may be the box);
+        * the key hashes the query itself, so an algorithm whose construction depends on
+          the format beyond the symbols (a constant ar.const(2^-M), a structure chosen by
+          frac_bits, inputs that convert exactly because inputs == fmt) simply gets a
+          different key at such formats: never a wrong reuse, only fewer reuses;
+        * a per-format A-near/A-far whose A-miss was format-free checks its own premises
+          (premises_of names a query of this proof that then did not run).
+        """
+        from proofs.statements import Contract, axis_query
+        from raabb.backends.abstract import (FORMAT_RELATIONS, format_free_class,
+                                             format_relations, relations_hold)
+
+        if not tasks:
+            return tasks
+        cls, why = format_free_class(self.fmt, self.sem, self.inputs)
+        alg_key = algorithm_key(self.alg)
+        if not self.use_format_free:
+            why = "off (format_free=False or --no-cache: the results live in the proof cache)"
+        elif cls is not None and relations_hold(cls, self.fmt, self.inputs):
+            why = (f"the relations of class {cls} fail at {self.fmt.name}: "
+                   + ", ".join(relations_hold(cls, self.fmt, self.inputs)))
+        elif cls is not None and alg_key is None:
+            why = "the algorithm's definition has no cache key (algorithm_key)"
+        if why or not self.use_format_free:
+            self.ff = {"class": None, "format_free": [], "format": _names(tasks),
+                       "text": f"format-free lemmas not used: {why}; every lemma per format"}
+            return tasks
+        relations = format_relations(cls)
+        built: dict = {}
+        todo, settled, cached_n = [], set(), 0
+        for t in tasks:
+            lm = t["lemma"]
+            if lm not in built:
+                q = axis_query(self.alg, self.fmt, self.sem, self.inputs,
+                               Contract.parse(t["contract"]), lm, facts=t["facts"],
+                               symbolic=True)
+                built[lm] = (q, sorted({a.sexpr() for a in q.assertions}))
+            q, texts = built[lm]
+            case_c = _case_constraint(t["case"], q.inputs[0])
+            key = format_free_key(alg_key, self.sem, self.fmt, cls, t, texts,
+                                  [case_c, *relations])
+            entry = _read_format_free(key)
+            if entry is not None and entry.get("status") == "proved":
+                settled.add((lm, t["case"]))
+                cached_n += 1
+                self.lemmas.append(_ff_result(t, cls, entry, 0.0, cached=True))
+            elif entry is None:
+                # its own vacuity check: the symbolic premises (with the relations) are
+                # not those of any per-format query
+                todo.append(dict(t, query=q, relations=relations, ff_key=key,
+                                 premises_of="", timeout=FORMAT_FREE_SECONDS))
+            # else: cached sat: not format-free; the per-format query decides
+        if todo:
+            results = self.run_round(todo, raise_on=False)
+            for t, r in zip(todo, results):
+                ok = (r["status"] == "proved" and not r.get("vacuous")
+                      and r.get("premises") in ("sat", "empty", "unknown"))
+                if ok or r["status"] == "violated":
+                    entry = {"schema": FORMAT_FREE_SCHEMA, "status": r["status"] if ok else
+                             "violated", "premises": r.get("premises", ""),
+                             "seconds": round(r["seconds"], 4), "first_format": self.fmt.name,
+                             "class": cls, "relations": [x for x, _ in FORMAT_RELATIONS[cls]],
+                             "lemma": t["lemma"], "contract": t["contract"],
+                             "case": t["case"], "facts": t["facts"],
+                             "detail": r.get("detail", "")}
+                    _write_format_free(t["ff_key"], entry)
+                if ok:
+                    settled.add((t["lemma"], t["case"]))
+                    self.lemmas.append(_ff_result(t, cls, entry, r["seconds"], cached=False))
+        rest = []
+        for t in tasks:
+            if (t["lemma"], t["case"]) in settled:
+                continue
+            if t.get("premises_of") and (t["premises_of"], t["case"]) in settled:
+                t = dict(t, premises_of="")
+            rest.append(t)
+        ff_names = sorted({f"{lm} {cs}" for lm, cs in settled})
+        text = (f"format-free lemmas (class {cls}; its {len(FORMAT_RELATIONS[cls])} relations "
+                f"hold at {self.fmt.name}): {len(settled)} of {len(tasks)} base per-axis "
+                f"queries are instances of format-free proofs ({cached_n} reused, "
+                f"{len(settled) - cached_n} proved now)")
+        text += ("; per format: " + ", ".join(_names(rest))) if rest else "; none per format"
+        self.ff = {"class": cls, "format_free": ff_names, "format": _names(rest),
+                   "reused": cached_n, "proved_now": len(settled) - cached_n, "text": text}
+        return rest
+
     # --- the route ----------------------------------------------------------------------
     def run(self) -> Verdict:
         if self.alg.decomposed:
@@ -958,7 +1147,8 @@ class _Proof:
     def verdict(self, verdict: str, contract: str = "", route: str = "", **kw) -> Verdict:
         model = rounding_model_basis(self.fmt, self.sem) + (RICH_NOTE if self.rich_used else "")
         return Verdict(verdict, self.alg.name, self.fmt, self.sem, self.inputs, 0.0,
-                       self.lemmas, contract, route=f"{route}; rounding model: {model}", **kw)
+                       self.lemmas, contract, route=f"{route}; rounding model: {model}",
+                       format_free=self.ff, **kw)
 
     def run_whole(self) -> Verdict:
         route = ROUTES["whole"]
@@ -996,8 +1186,9 @@ class _Proof:
         if c0 is None:
             return self.search_or_unknown([], _realise_combine(self.alg, self.fmt, self.sem,
                                                                 self.inputs), ROUTES["exact"])
-        # 2. the per-axis lemmas under it (base facts), the cross-checks and W beside them
-        tasks = self.lemma_tasks(c0, c0.axis_lemmas, CASES, "base")
+        # 2. the per-axis lemmas under it (base facts), the cross-checks and W beside them;
+        # those that are instances of format-free lemmas first (only the rest run here)
+        tasks = self.format_free(self.lemma_tasks(c0, c0.axis_lemmas, CASES, "base"))
         side = self.side_tasks()
         n = len(tasks)
 

@@ -258,10 +258,12 @@ AXIS_STATEMENTS = {
 
 
 def axis_query(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, c: Contract,
-               lemma: str, *, facts: str = "base") -> Query:
-    """One per-axis lemma (A-miss, A-near, A-far, A-near+, A-far+) under contract c."""
+               lemma: str, *, facts: str = "base", symbolic: bool = False) -> Query:
+    """One per-axis lemma (A-miss, A-near, A-far, A-near+, A-far+) under contract c.
+    ``symbolic``: the format constants are symbols (AbstractArith; a format-free query:
+    the caller adds the relations of the class)."""
     assert alg.axis is not None
-    ar = AbstractArith(fmt, sem, inputs, facts=facts, prefix="a")
+    ar = AbstractArith(fmt, sem, inputs, facts=facts, prefix="a", symbolic=symbolic)
     h, axis_in, pre = _axis_inputs(ar, "")
     slab: Slab = alg.axis_slab(ar, axis_in)
     e_near, e_far, alive = _exact(h)

@@ -107,6 +107,110 @@ def _q(x: Fraction | int) -> z3.ArithRef:
     return z3.RealVal(f"{x.numerator}/{x.denominator}")
 
 
+# --- format constants, concrete or symbolic (format-free lemmas, issue 10) -----------------
+#: the format constants the base rounding model reads, by the name of the symbol that stands
+#: for each in a format-free query: name -> its value at (fmt, inputs). The precision
+#: constants of the rich facts (2^-M, u = 2^-(M+1), 2^(M+1) - 1) and the algorithm's own
+#: constants (ar.const) are not among them: they stay concrete even with symbolic=True, so a
+#: query that uses them differs from format to format (the prover keys a format-free result
+#: by the query's own text, so such a query is simply not shared between formats).
+FORMAT_CONSTANTS: dict[str, Any] = {
+    "q_sub": lambda fmt, inp: fmt.min_subnormal,            # 2^(emin-M)
+    "q_pos": lambda fmt, inp: fmt.min_positive,             # = q_sub with IEEE subnormals
+    "nrm": lambda fmt, inp: fmt.min_normal,                 # 2^emin
+    "om": lambda fmt, inp: fmt.max_finite,                  # Omega
+    "big": lambda fmt, inp: Fraction(2) ** (fmt.emax + 1),  # 2^(emax+1)
+    "thr": lambda fmt, inp: fmt.rne_overflow_threshold,     # T, RNE's overflow threshold
+    "q_in": lambda fmt, inp: inp.min_positive,              # the input format's least positive
+    "om_in": lambda fmt, inp: inp.max_finite,               # the input format's Omega
+}
+#: the symbols' names in z3 (no fresh value of a query starts with it: those take a prefix
+#: "a_", "b_", ... from AbstractArith)
+SYMBOL_PREFIX = "fmt_"
+
+
+class FormatConstants:
+    """The terms the rounding model uses for the format constants.
+
+    Concrete (the default): ``_q`` of the value at (fmt, inputs), exactly the terms the
+    model always used (a concrete query is bit-for-bit what it was before this class).
+    Symbolic: the z3 Real ``fmt_<name>`` (one per name, shared by every query), so a query
+    built at one format is a statement about every format whose constants satisfy the
+    relations of its class (:func:`format_relations`).
+    """
+
+    def __init__(self, fmt: Format, inputs: Format = FLOAT64, symbolic: bool = False) -> None:
+        self.fmt, self.inputs, self.symbolic = fmt, inputs, symbolic
+
+    def value(self, name: str) -> Fraction:
+        return Fraction(FORMAT_CONSTANTS[name](self.fmt, self.inputs))
+
+    def __call__(self, name: str) -> z3.ArithRef:
+        if self.symbolic:
+            return z3.Real(SYMBOL_PREFIX + name)
+        return _q(self.value(name))
+
+
+#: the classes of (format, semantics, inputs) with format-free lemmas, and the relations
+#: their constants satisfy. Each relation is a function of a dict name -> constant that
+#: works on Fractions (the exact check at one format: a bool) and on the z3 symbols (the
+#: premise of a format-free query: a formula). Why each holds for the class is argued in
+#: proofs/no_false_miss.md ("Format-free lemmas"); tests/test_formatfree.py checks them at
+#: every E = 2..11, M = 1..52 with binary64 inputs.
+FORMAT_RELATIONS: dict[str, tuple[tuple[str, Any], ...]] = {
+    "ieee": (
+        ("q_pos = q_sub", lambda c: c["q_pos"] == c["q_sub"]),
+        ("q_sub > 0", lambda c: c["q_sub"] > 0),
+        ("q_sub <= nrm", lambda c: c["q_sub"] <= c["nrm"]),
+        ("nrm <= 1", lambda c: c["nrm"] <= 1),
+        ("om >= 3", lambda c: c["om"] >= 3),
+        ("big > om", lambda c: c["big"] > c["om"]),
+        ("4 om >= 3 big", lambda c: 4 * c["om"] >= 3 * c["big"]),
+        ("thr > om", lambda c: c["thr"] > c["om"]),
+        ("thr <= big", lambda c: c["thr"] <= c["big"]),
+        ("q_in > 0", lambda c: c["q_in"] > 0),
+        ("q_in <= q_sub", lambda c: c["q_in"] <= c["q_sub"]),
+        ("om_in >= om", lambda c: c["om_in"] >= c["om"]),
+    ),
+}
+
+
+def format_free_class(fmt: Format, sem: Semantics, inputs: Format) -> tuple[str | None, str]:
+    """(the class of FORMAT_RELATIONS (fmt, sem, inputs) belongs to, or None; why not).
+
+    ``ieee``: IEEE subnormals (so no flush: the converters' and operators' FTZ modes are
+    ignored), IEEE overflow, IEEE converters (not phase 1), and an input format at least
+    as wide as the format in exponent range and precision (binary64 for every E <= 11,
+    M <= 52). The other semantics choices (NaN min/max, 0*inf, zero signs) add no
+    constant: they change the query, which is part of a format-free result's key. The
+    class says which symbolic model is built; whether a format may use a format-free
+    result is the exact check of the relations at that format (:func:`relations_hold`).
+    """
+    if fmt.subnormals != "ieee":
+        return None, f"subnormals '{fmt.subnormals}' (the class needs IEEE subnormals)"
+    if sem.overflow != "ieee":
+        return None, f"overflow '{sem.overflow}' (the class needs IEEE overflow)"
+    if sem.convert != "ieee":
+        return None, f"converters '{sem.convert}' (the class needs IEEE converters)"
+    if inputs.frac_bits < fmt.frac_bits or inputs.emax < fmt.emax:
+        return None, f"inputs {inputs.name} narrower than {fmt.name}"
+    return "ieee", ""
+
+
+def format_relations(cls: str) -> list:
+    """The relations of class ``cls`` as z3 formulas over the symbols."""
+    sym = {n: z3.Real(SYMBOL_PREFIX + n) for n in FORMAT_CONSTANTS}
+    return [rel(sym) for _, rel in FORMAT_RELATIONS[cls]]
+
+
+def relations_hold(cls: str, fmt: Format, inputs: Format) -> list[str]:
+    """The relations of ``cls`` that fail at (fmt, inputs), checked in exact rational
+    arithmetic ([] when all hold: the format-free lemmas of the class apply there)."""
+    k = FormatConstants(fmt, inputs)
+    vals = {n: k.value(n) for n in FORMAT_CONSTANTS}
+    return [text for text, rel in FORMAT_RELATIONS[cls] if not rel(vals)]
+
+
 class AVal(StrictValue):
     """An abstract format value: NaN / +inf / -inf flags, a real and a sign bit.
 
@@ -224,7 +328,8 @@ class AIn(StrictValue):
 
 
 def rounding_model(fmt: Format, rnd: Round, x: Any, r: Any, pinf: Any, ninf: Any, *,
-                   flush: str, kind: str, rich: bool = False, overflow: str = "ieee") -> Any:
+                   flush: str, kind: str, rich: bool = False, overflow: str = "ieee",
+                   consts: FormatConstants | None = None) -> Any:
     """The facts a result (pinf, ninf, finite r) of rounding the exact real x obeys.
 
     Args:
@@ -236,19 +341,23 @@ def rounding_model(fmt: Format, rnd: Round, x: Any, r: Any, pinf: Any, ninf: Any
             beyond Omega is infinity too, so RTN of x >= 2^(emax+1) is +inf and RTP of
             x <= -2^(emax+1) is -inf (F2' of proofs/no_false_miss.md); every finite result
             obeys the same facts as under IEEE.
+        consts: the terms for the format constants (:class:`FormatConstants`; default:
+            concrete). Not used by the phase-1 converter's model, which is outside every
+            format-free class.
 
     Returns a z3 formula. Each conjunct is a fact of IEEE 754 rounding (§4.3.2 directed
     rounding, §7.4 overflow) or of the flush rule, named as in proofs/.
     """
     if flush == "phase1":
         return phase1_model(fmt, rnd, x, r, pinf, ninf, rich=rich, overflow=overflow)
-    om = _q(fmt.max_finite)          # Omega
+    k = consts or FormatConstants(fmt)
+    om = k("om")                     # Omega
     # 2^(emax+1): the least value that rounds toward zero (with an unbounded exponent)
     # beyond Omega; with overflow="inf" it and everything above is +inf in every direction
-    big = _q(Fraction(2) ** (fmt.emax + 1))
+    big = k("big")
     inf_ovf = overflow == "inf"
-    q = _q(fmt.min_positive)         # least positive value (least normal under FTZ)
-    nrm = _q(fmt.min_normal)
+    q = k("q_pos")                   # least positive value (least normal under FTZ)
+    nrm = k("nrm")
     fin = z3.And(z3.Not(pinf), z3.Not(ninf))
     facts = [z3.Not(z3.And(pinf, ninf))]
     plain_ftz = fmt.ftz and flush == "zero"
@@ -279,7 +388,7 @@ def rounding_model(fmt: Format, rnd: Round, x: Any, r: Any, pinf: Any, ninf: Any
         if plain_ftz:
             zero_ok = z3.Or(zero_ok, z3.And(x < 0, x > -nrm))
     else:
-        thr = _q(fmt.rne_overflow_threshold)
+        thr = k("thr")
         # §7.4 for RNE; the same with overflow="inf" (RNE never rounds toward zero past
         # Omega: x in [Omega, T) rounds to Omega, x >= T to 2^(emax+1) > Omega, so to inf)
         facts += [pinf == (x >= thr), ninf == (x <= -thr)]
@@ -295,20 +404,24 @@ def rounding_model(fmt: Format, rnd: Round, x: Any, r: Any, pinf: Any, ninf: Any
     facts.append(z3.Implies(z3.And(fin, r == 0), zero_ok))
     facts.append(z3.Implies(z3.And(fin, x == 0), r == 0))           # exact zeros are exact
     if rich:
-        facts += _rich_facts(fmt, rnd, x, r, fin, kind=kind, overflow=overflow)
+        facts += _rich_facts(fmt, rnd, x, r, fin, kind=kind, overflow=overflow, consts=k)
     return z3.And(*facts)
 
 
 def _rich_facts(fmt: Format, rnd: Round, x: Any, r: Any, fin: Any, *, kind: str,
-                overflow: str = "ieee", flush: str = "") -> list:
-    """Overflow values and error bounds (module docstring), for a finite result r of x."""
+                overflow: str = "ieee", flush: str = "",
+                consts: FormatConstants | None = None) -> list:
+    """Overflow values and error bounds (module docstring), for a finite result r of x.
+    ``consts``: as for :func:`rounding_model`; the precision constants (2^-M, u) are
+    concrete whatever it says (FORMAT_CONSTANTS)."""
     if flush == "phase1":
         return _phase1_rich(fmt, rnd, x, r, fin, overflow=overflow)
-    om, nrm = _q(fmt.max_finite), _q(fmt.min_normal)
+    k = consts or FormatConstants(fmt)
+    om, nrm = k("om"), k("nrm")
     out = []
     # §7.4: a directed rounding that does not overflow to infinity saturates at Omega;
     # with overflow="inf" only below 2^(emax+1) (beyond it the result is infinity, F2')
-    big = _q(Fraction(2) ** (fmt.emax + 1))
+    big = k("big")
     if rnd is Round.DOWN:
         hi = z3.And(x >= om, x < big) if overflow == "inf" else x >= om
         out.append(z3.Implies(hi, z3.And(fin, r == om)))
@@ -316,7 +429,7 @@ def _rich_facts(fmt: Format, rnd: Round, x: Any, r: Any, fin: Any, *, kind: str,
         lo = z3.And(x <= -om, x > -big) if overflow == "inf" else x <= -om
         out.append(z3.Implies(lo, z3.And(fin, r == -om)))
     else:
-        thr = _q(fmt.rne_overflow_threshold)
+        thr = k("thr")
         out += [z3.Implies(z3.And(x >= om, x < thr), r == om),
                 z3.Implies(z3.And(x <= -om, x > -thr), r == -om)]
     ax = z3.If(x >= 0, x, -x)
@@ -326,12 +439,12 @@ def _rich_facts(fmt: Format, rnd: Round, x: Any, r: Any, fin: Any, *, kind: str,
         u = _q(Fraction(1, 2 ** (fmt.frac_bits + 1)))
         normal = err * (1 + u) <= u * ax
         # below 2^emin: half the subnormal spacing; FTZ: a flushed value is off by < 2^emin
-        tiny = err < nrm if fmt.ftz else err <= _q(fmt.min_subnormal) / 2
+        tiny = err < nrm if fmt.ftz else err <= k("q_sub") / 2
     else:
         # |R(x) - x| < ulp(x) <= 2^-M |x| in the normal range (strict: an inexact x is
         # less than one spacing from the value it rounds to); < the spacing below it
         normal = err < _q(Fraction(1, 2 ** fmt.frac_bits)) * ax
-        tiny = err < nrm if fmt.ftz else err < _q(fmt.min_subnormal)
+        tiny = err < nrm if fmt.ftz else err < k("q_sub")
     out += [z3.Implies(z3.And(fin, ax >= nrm, ax <= om), normal),
             z3.Implies(z3.And(fin, ax < nrm), tiny)]
     if kind == "sub" and not fmt.ftz:
@@ -428,6 +541,12 @@ class AbstractArith(Arith):
         fmt, sem, inputs: the format, hardware semantics and input format.
         facts: ``base`` or ``rich`` (the module docstring lists what rich adds).
         prefix: a name prefix for the fresh constants (several instances in one query).
+        symbolic: the format constants of the rounding model, the value set and the inputs
+            (FORMAT_CONSTANTS) are z3 symbols, not fmt's values (a format-free query; the
+            prover adds the relations of the class, :func:`format_relations`). Refused
+            outside every class of FORMAT_RELATIONS (InvalidParameter): the phase-1 and
+            flush models read other constants. fmt still decides the structure (which
+            facts apply, whether inputs convert exactly) and the algorithm's constants.
     """
 
     EXACT = False
@@ -438,10 +557,20 @@ class AbstractArith(Arith):
     BOOL = (ABool,)
 
     def __init__(self, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
-                 inputs: Format = FLOAT64, *, facts: str = "base", prefix: str = "v") -> None:
+                 inputs: Format = FLOAT64, *, facts: str = "base", prefix: str = "v",
+                 symbolic: bool = False) -> None:
         super().__init__(fmt, sem, inputs)
         if facts not in FACTS:
             raise InvalidParameter("facts", "one of " + ", ".join(FACTS), facts)
+        if symbolic:
+            cls, why = format_free_class(fmt, sem, inputs)
+            if cls is None:
+                raise InvalidParameter("symbolic", "a format, semantics and inputs of a "
+                                       "format-free class (" + ", ".join(FORMAT_RELATIONS)
+                                       + ")", why)
+        self.symbolic = symbolic
+        #: the terms of the format constants (concrete unless symbolic)
+        self.consts = FormatConstants(fmt, inputs, symbolic)
         self.rich = facts == "rich"
         self.facts = facts
         #: per rounded value (by name): its exact real and its rich facts, not yet added
@@ -457,8 +586,8 @@ class AbstractArith(Arith):
         #: concrete images for them)
         self.fresh: list[AVal] = []
         self._ids = itertools.count()
-        self._qpos = _q(fmt.min_positive)
-        self._om = _q(fmt.max_finite)
+        self._qpos = self.consts("q_pos")
+        self._om = self.consts("om")
         # inputs of a format inside the target format convert exactly (RTN = RTP = x) --
         # except through the phase-1 converter, which pushes even exact inputs outward
         self.exact_inputs = fmt.contains(inputs) and sem.convert != "phase1"
@@ -496,11 +625,11 @@ class AbstractArith(Arith):
         n = self._name(what)
         r, neg = z3.Real(n), z3.Bool(n + "_neg")
         cons: list = []
-        om = _q(self.inputs.max_finite)
+        om = self.consts("om_in")
         cons += [r <= om, r >= -om, z3.Implies(r > 0, z3.Not(neg)),
                              z3.Implies(r < 0, neg)]
         if self.inputs.min_positive > 0:
-            q = _q(self.inputs.min_positive)
+            q = self.consts("q_in")
             # an input is zero or at least the input format's least positive value
             cons.append(z3.Or(r == 0, r >= q, r <= -q))
         if may_be_inf is None:
@@ -532,7 +661,7 @@ class AbstractArith(Arith):
         self.fresh.append(v)
         ovf = self.sem.overflow
         model = rounding_model(self.fmt, rnd, x, r, pinf, ninf, flush=flush, kind=kind,
-                               overflow=ovf)
+                               overflow=ovf, consts=self.consts)
         if flush == "phase1":
             # the phase-1 converter's every zero is +0 (-0 + +0 = +0 in FloPoCo's FPAdd,
             # and a truncated tiny input, of either sign, is the port's +0)
@@ -546,7 +675,8 @@ class AbstractArith(Arith):
         # the rich facts are added later, only for the values a lemma depends on (enrich)
         self._rich_todo[n] = (x, [z3.Implies(guard, f) for f in
                                   _rich_facts(self.fmt, rnd, x, r, v.finite, kind=kind,
-                                              overflow=ovf, flush=flush)], [])
+                                              overflow=ovf, flush=flush,
+                                              consts=self.consts)], [])
         # the constraints just added define this rounded value (sliced() keeps them only
         # for the values a lemma depends on)
         self._deps[n] = x
@@ -647,7 +777,7 @@ class AbstractArith(Arith):
         ``others``: rounding fixes format values (x <= w => R(x) <= w, x >= w => R(x) >= w)
         and distinct format values are a spacing apart (module docstring)."""
         K = _q(2 ** (self.fmt.frac_bits + 1) - 1)
-        qs = _q(self.fmt.min_subnormal)
+        qs = self.consts("q_sub")
         out = []
         seen = set()
         for va in values:
@@ -752,7 +882,7 @@ class AbstractArith(Arith):
                       z3.And(a.r <= 0, b.r <= 0, 2 * a.r <= b.r, 2 * b.r <= a.r))
         d = a.r - b.r
         if self.fmt.ftz:
-            nrm = _q(self.fmt.min_normal)
+            nrm = self.consts("nrm")
             close = z3.And(close, z3.Or(d == 0, d >= nrm, d <= -nrm))
         todo = self._rich_todo[str(fin.r)]
         todo[1].append(z3.Implies(z3.And(both_fin, close), fin.r == d))
