@@ -1,0 +1,175 @@
+"""Format-free lemmas (issue 10): symbolic format constants, their relations, reuse.
+
+proofs/no_false_miss.md §8c is the argument these tests check pieces of: the relations hold
+at every format of the class; the per-format query is the symbolic one with the format's
+constants substituted; format-free verdicts agree with per-format ones; a broken design is
+not proved format-free and still gets its counterexample; the cache is reused; formats
+outside the class are proved per format and the verdict says so.
+"""
+
+from __future__ import annotations
+
+import pytest
+import z3
+
+from raabb import algorithms
+from raabb.backends.abstract import (FORMAT_CONSTANTS, FORMAT_RELATIONS, SYMBOL_PREFIX,
+                                     AbstractArith, FormatConstants, format_free_class,
+                                     relations_hold)
+from raabb.errors import InvalidParameter
+from raabb.formats import FLOAT16, FLOAT64, Format, Semantics
+from proofs import prover
+from proofs.prover import prove
+from proofs.statements import Contract, axis_query
+from tests.mutants import mutant
+
+FAST = dict(jobs=2, crosscheck=0.0, search_budget=15.0)
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("RAABB_CACHE", str(tmp_path / "cache"))
+
+
+def test_relations_hold_at_every_format_of_the_class():
+    """Every relation of class ieee holds, in exact rationals, at each IEEE format E = 2..11,
+    M = 1..52 with binary64 inputs, and each such format is in the class."""
+    for e in range(2, 12):
+        for m in range(1, 53):
+            fmt = Format(e, m)
+            assert format_free_class(fmt, Semantics(), FLOAT64) == ("ieee", ""), fmt
+            assert relations_hold("ieee", fmt, FLOAT64) == [], fmt
+
+
+def test_a_relation_that_fails_is_reported():
+    """Inputs narrower than the format are outside the class, and a relation that fails at
+    a format (binary16 inputs against E8M7: q_in > q_sub) is named."""
+    assert format_free_class(Format(8, 7), Semantics(), FLOAT16)[0] is None
+    assert "q_in <= q_sub" in relations_hold("ieee", Format(8, 7), FLOAT16)
+
+
+@pytest.mark.parametrize("fmt,sem", [
+    (Format(5, 3, "ftz"), Semantics()),
+    (Format(5, 3, "flopoco"), Semantics(overflow="inf", convert="phase1", zero_sign="rne")),
+    (Format(8, 7), Semantics(overflow="inf")),
+], ids=["ftz", "flopoco", "overflow-inf"])
+def test_formats_outside_the_class_are_refused_symbolically(fmt, sem):
+    """FTZ, FloPoCo's datapath and overflow to infinity read other constants: no class, and
+    a symbolic model of them is refused naming the reason."""
+    cls, why = format_free_class(fmt, sem, FLOAT64)
+    assert cls is None and why
+    with pytest.raises(InvalidParameter, match="symbolic"):
+        AbstractArith(fmt, sem, FLOAT64, symbolic=True)
+
+
+@pytest.mark.parametrize("fmt", [Format(5, 3), Format(2, 1), Format(11, 52)], ids=str)
+def test_the_per_format_query_is_an_instance_of_the_symbolic_one(fmt):
+    """Substituting the format's constants for the symbols in the symbolic A-far query gives
+    exactly (term for term) the per-format query: the instance step of §8c."""
+    alg, c = algorithms.get("robust"), Contract("weak")
+    q_sym = axis_query(alg, fmt, Semantics(), FLOAT64, c, "A-far", symbolic=True)
+    q_fmt = axis_query(alg, fmt, Semantics(), FLOAT64, c, "A-far")
+    k = FormatConstants(fmt, FLOAT64)
+    subst = [(z3.Real(SYMBOL_PREFIX + n), k(n)) for n in FORMAT_CONSTANTS]
+    got = [z3.substitute(a, *subst) for a in q_sym.assertions]
+    assert len(got) == len(q_fmt.assertions)
+    for a, b in zip(got, q_fmt.assertions):
+        if not a.eq(b):
+            # the same term but for the orientation of a comparison: z3's Python operators
+            # write a numeral bound c as (>= c r) for r <= c (Python tries the subclass
+            # RatNumRef's reflected method first), a symbol as (<= r s); equal as formulas
+            s = z3.Solver()
+            s.add(a != b)
+            assert s.check() == z3.unsat, (a.sexpr()[:200], b.sexpr()[:200])
+    # and the symbolic query really is symbolic: no format constant left in it
+    names = {SYMBOL_PREFIX + n for n in FORMAT_CONSTANTS}
+    text = "\n".join(a.sexpr() for a in q_sym.assertions)
+    assert any(n in text for n in names)
+
+
+def test_format_free_proof_is_reused_at_the_next_format():
+    """robust proved at E8M7 proves its 21 base lemmas format-free; at E5M3 all 21 are reused
+    from the cache (no format-free query solved) and the verdict says so."""
+    alg = algorithms.get("robust")
+    v1 = prove(alg, Format(8, 7), **FAST)
+    assert v1.verdict == "proved"
+    assert v1.format_free["class"] == "ieee" and v1.format_free["proved_now"] == 21
+    v2 = prove(alg, Format(5, 3), **FAST)
+    assert v2.verdict == "proved"
+    assert v2.format_free["reused"] == 21 and v2.format_free["proved_now"] == 0
+    axis = [x for x in v2.lemmas if x.lemma.startswith("A-")]
+    assert len(axis) == 21 and all(x.scope == "format-free" for x in axis)
+    assert all(x["scope"] in ("format-free", "format") for x in v2.as_dict()["lemmas"])
+    from cli.cmd_prove import render_verdict
+    assert "scope: format-free lemmas (class ieee" in render_verdict(v2)
+
+
+def test_outside_the_class_every_lemma_is_per_format_and_said_so():
+    """Under FTZ the format-free step changes nothing and the verdict names the reason."""
+    p = prover._Proof(algorithms.get("robust"), Format(5, 3, "ftz"), Semantics(), FLOAT64,
+                      deadline=1e18, jobs=1, crosscheck=0.0, search_budget=0.0,
+                      export_smt2=None, should_stop=None, on_progress=None, format_free=True)
+    tasks = p.lemma_tasks(Contract("weak"), Contract("weak").axis_lemmas, prover.CASES, "base")
+    assert p.format_free(tasks) == tasks
+    assert p.ff["class"] is None and "subnormals 'ftz'" in p.ff["text"]
+    assert len(p.ff["format"]) == 21 and p.ff["format_free"] == []
+
+
+def test_a_broken_design_is_not_proved_format_free_and_keeps_its_counterexample():
+    """interval with sub1 rounded up: its failing lemmas are not format-free (they fall back
+    to the per-format queries, cached as not format-free), and the verdict is the
+    per-format counterexample, replayed."""
+    from proofs.search import replay
+
+    alg = mutant(algorithms.get("interval"), "flip-sub", 0)
+    v = prove(alg, Format(5, 3), **FAST)
+    assert v.verdict == "counterexample", v.reason
+    exact, hit, _ = replay(alg, v.fmt, v.sem, v.inputs, v.counterexample.vectors)
+    assert exact and not hit
+    assert v.format_free["format"], v.format_free          # some lemma per format
+    per_format = {f"{x.lemma.split('[')[0]} {x.case}" for x in v.lemmas
+                  if x.lemma.startswith("A-") and x.scope == "format"}
+    assert set(v.format_free["format"]) <= per_format
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["robust", "interval"])
+@pytest.mark.parametrize("fmt", [Format(5, 3), Format(8, 7), Format(11, 23)], ids=str)
+def test_format_free_verdicts_agree_with_per_format_ones(name, fmt):
+    """The verdict and contract with format-free lemmas (cold, then warm cache) equal those
+    of the per-format proof (format_free=False)."""
+    alg = algorithms.get(name)
+    ref = prove(alg, fmt, use_cache=False, **FAST)
+    cold = prove(alg, fmt, **FAST)
+    assert (cold.verdict, cold.contract) == (ref.verdict, ref.contract)
+    assert all(x.scope == "format" for x in ref.lemmas)
+    assert cold.format_free["class"] == "ieee"
+    other = Format(fmt.exp_bits, fmt.frac_bits + 1)
+    warm = prove(alg, other, **FAST)
+    ref2 = prove(alg, other, use_cache=False, **FAST)
+    assert (warm.verdict, warm.contract) == (ref2.verdict, ref2.contract)
+
+
+@pytest.mark.slow
+def test_a_datapath_outside_the_class_is_proved_per_format():
+    """robust under FTZ (directed flush) is proved with every lemma per format, said so."""
+    v = prove(algorithms.get("robust"), Format(5, 3, "ftz"),
+              Semantics(ftz_convert="directed", ftz_ops="directed"), **FAST)
+    assert v.verdict == "proved"
+    assert v.format_free["class"] is None and "not used" in v.format_free["text"]
+    assert all(x.scope == "format" for x in v.lemmas)
+
+
+def test_relations_table_names_only_known_constants():
+    """Each relation of each class reads only constants that FormatConstants defines."""
+    seen = {}
+
+    class Probe(dict):
+        def __missing__(self, key):
+            raise AssertionError(f"unknown constant {key}")
+
+    for cls, rels in FORMAT_RELATIONS.items():
+        vals = Probe({n: FormatConstants(Format(8, 7)).value(n) for n in FORMAT_CONSTANTS})
+        for text, rel in rels:
+            seen[text] = rel(vals)
+    assert all(seen.values())
