@@ -150,7 +150,39 @@ def test_format_free_verdicts_agree_with_per_format_ones(name, fmt):
     assert (warm.verdict, warm.contract) == (ref2.verdict, ref2.contract)
 
 
-@pytest.mark.slow
+@pytest.mark.parametrize("name", ["robust", pytest.param("interval-as-printed",
+                                                           marks=pytest.mark.slow)])
+def test_format_free_lemmas_agree_with_exhaustive_enumeration(name):
+    """At E2M1 with E2M2 inputs (in the class) every single-axis input is enumerated: a
+    lemma proved format-free has no concrete violation, and one with a violation is not
+    proved format-free (it fell back to its per-format query)."""
+    from tests.test_prove import _enumerate_axis
+
+    fmt, inputs, sem = Format(2, 1), Format(2, 2), Semantics(nan_minmax="propagate")
+    alg = algorithms.get(name)
+    v = prove(alg, fmt, sem, inputs, jobs=2, crosscheck=0.0, search_budget=2.0)
+    assert v.format_free["class"] == "ieee", v.format_free
+    counts = _enumerate_axis(alg, fmt, sem, inputs)
+    ff = [x for x in v.lemmas if x.scope == "format-free"]
+    assert ff and all(x.status == "proved" for x in ff)
+    # the enumeration counts violations per lemma (all cases together): a lemma whose seven
+    # cases are all format-free has none, and one that has some is not all format-free
+    cases: dict = {}
+    for x in ff:
+        cases.setdefault(x.lemma, set()).add(x.case)
+    asked = {x.lemma for x in v.lemmas if x.lemma.startswith("A-") and x.facts == "base"}
+    assert asked
+    violated = set()
+    for lemma in asked:
+        key = "A-miss" if lemma.startswith("A-miss") else lemma
+        assert not (len(cases.get(lemma, ())) == 7 and counts[key] > 0), (lemma, counts)
+        if counts[key] > 0:
+            violated.add(lemma)
+    if name == "interval-as-printed":
+        assert violated, counts
+        assert v.verdict == "counterexample" and v.format_free["format"]
+
+
 def test_a_datapath_outside_the_class_is_proved_per_format():
     """robust under FTZ (directed flush) is proved with every lemma per format, said so."""
     v = prove(algorithms.get("robust"), Format(5, 3, "ftz"),
