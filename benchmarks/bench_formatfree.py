@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     alg = algorithms.get(a.algorithm)
     we, wm = (int(x) for x in a.warm.split(","))
     t = time.monotonic()
-    v = prove(alg, Format(we, wm), crosscheck=a.crosscheck)
+    v = prove(alg, Format(we, wm), crosscheck=a.crosscheck, format_free=True)
     print(f"warm E{we}M{wm}: {v.verdict} in {time.monotonic() - t:.2f} s; "
           f"{v.format_free.get('text', '')}", flush=True)
     rows = []
@@ -53,7 +53,7 @@ def main(argv=None) -> int:
         for m in _range(a.mant):
             fmt = Format(e, m)
             t = time.monotonic()
-            v = prove(alg, fmt, crosscheck=a.crosscheck)
+            v = prove(alg, fmt, crosscheck=a.crosscheck, format_free=True)
             dt = time.monotonic() - t
             ff = v.format_free
             rows.append({"format": fmt.name, "verdict": v.verdict, "seconds": round(dt, 3),

@@ -168,6 +168,11 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
                    "bit-precise ones); a disagreement with z3 is an error, never a verdict.")
 @click.option("--solver-timeout", type=float, default=30.0, show_default=True,
               help="The second solver's time box per query (s).")
+@click.option("--format-free", is_flag=True,
+              help="Prove the base per-axis lemmas once with the format's constants symbolic "
+                   "and reuse them (from the proof cache) at every format of the class "
+                   "(IEEE subnormals and overflow, inputs at least as wide): "
+                   "proofs/no_false_miss.md, format-free lemmas.")
 @click.option("--glue-timeout", type=float, default=0.0, show_default=True,
               help="Time box (s) of W, the whole theorem in one query, run beside the lemmas "
                    "as a second mechanical check of the glue (G checks it either way); 0: "
@@ -188,7 +193,7 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
 @server_option
 @handle_errors
 def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosscheck,
-              crosscheck_goals, search_budget, as_json, export_smt2, no_cache, glue_timeout, table, table_n, plot,
+              crosscheck_goals, format_free, search_budget, as_json, export_smt2, no_cache, glue_timeout, table, table_n, plot,
               second_solver, solver_timeout, in_flight, server, **kw):
     """Prove that ALGORITHM never falsely misses at each format, or show a counterexample.
 
@@ -262,6 +267,11 @@ def prove_cmd(mant, exp, subnormals, algorithm, inputs, timeout, jobs, crosschec
     goals = parse_cross_goals(crosscheck_goals)
     if goals != DEFAULT_CROSS_GOALS:
         options["crosscheck_goals"] = goals
+    if format_free:
+        if server or dask:
+            raise InvalidParameter("--format-free", "a local option (not with --server, "
+                                   "--cluster or --scheduler)", True)
+        options["format_free"] = True
 
     def emit(v) -> None:
         verdicts.append(v)

@@ -689,7 +689,7 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
           export_smt2: str | None = None, use_cache: bool = True,
           second_solver: str | None = None, second_timeout: float = 30.0,
           glue_timeout: float = 0.0, route: str = "auto",
-          crosscheck_goals=DEFAULT_CROSS_GOALS, format_free: bool = True,
+          crosscheck_goals=DEFAULT_CROSS_GOALS, format_free: bool = False,
           should_stop: Callable[[], bool] | None = None,
           on_progress: Callable[[int, int], None] | None = None) -> Verdict:
     """Prove no false miss for ``alg`` at ``fmt`` and ``sem``, or find a counterexample.
@@ -719,7 +719,10 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
             in a class of raabb.backends.abstract.FORMAT_RELATIONS, and reuse those results
             from the cache at every format of the class (with use_cache only: without the
             store a format-free proof would be redone at every format). See
-            :meth:`_Proof.format_free`.
+            :meth:`_Proof.format_free`. Off by default (``--format-free`` turns it on) until
+            its cost on designs whose base lemmas fail is measured: those pay a failed
+            format-free attempt before their per-format queries (pbrt at E8M4, binary64
+            inputs: 3.2 s against 1.8 s).
         should_stop: polled; when it returns true the work stops (raises Cancelled).
         on_progress: called as (queries done, queries planned).
     """
@@ -1064,12 +1067,13 @@ class _Proof:
         from raabb.backends.abstract import (FORMAT_RELATIONS, format_free_class,
                                              format_relations, relations_hold)
 
-        if not tasks:
-            return tasks
+        if not tasks or not self.use_format_free:
+            return tasks        # not asked (the default): the verdict's format_free is {}
         cls, why = format_free_class(self.fmt, self.sem, self.inputs)
         alg_key = algorithm_key(self.alg)
         if not self.use_format_free:
-            why = "off (format_free=False or --no-cache: the results live in the proof cache)"
+            why = ("off (not asked: --format-free; or --no-cache: the results live in the "
+                   "proof cache)")
         elif cls is not None and relations_hold(cls, self.fmt, self.inputs):
             why = (f"the relations of class {cls} fail at {self.fmt.name}: "
                    + ", ".join(relations_hold(cls, self.fmt, self.inputs)))

@@ -9,6 +9,8 @@ outside the class are proved per format and the verdict says so.
 
 from __future__ import annotations
 
+import json
+
 import pytest
 import z3
 
@@ -23,7 +25,7 @@ from proofs.prover import prove
 from proofs.statements import Contract, axis_query
 from tests.mutants import mutant
 
-FAST = dict(jobs=2, crosscheck=0.0, search_budget=15.0)
+FAST = dict(jobs=2, crosscheck=0.0, search_budget=15.0, format_free=True)
 
 
 @pytest.fixture(autouse=True)
@@ -160,7 +162,8 @@ def test_format_free_lemmas_agree_with_exhaustive_enumeration(name):
 
     fmt, inputs, sem = Format(2, 1), Format(2, 2), Semantics(nan_minmax="propagate")
     alg = algorithms.get(name)
-    v = prove(alg, fmt, sem, inputs, jobs=2, crosscheck=0.0, search_budget=2.0)
+    v = prove(alg, fmt, sem, inputs, jobs=2, crosscheck=0.0, search_budget=2.0,
+              format_free=True)
     assert v.format_free["class"] == "ieee", v.format_free
     counts = _enumerate_axis(alg, fmt, sem, inputs)
     ff = [x for x in v.lemmas if x.scope == "format-free"]
@@ -205,3 +208,23 @@ def test_relations_table_names_only_known_constants():
         for text, rel in rels:
             seen[text] = rel(vals)
     assert all(seen.values())
+
+
+def test_the_cli_proves_format_free_only_when_asked(tmp_path, monkeypatch):
+    """--format-free: a scope line naming the format-free lemmas; without it (the default)
+    no format-free query and an empty format_free field; with --cluster it is refused."""
+    from click.testing import CliRunner
+
+    from cli.main import main
+
+    monkeypatch.setenv("RAABB_CACHE", str(tmp_path))
+    args = ["prove", "--mant", "3", "--exp", "5", "--algorithm", "robust", "--crosscheck", "0"]
+    r = CliRunner().invoke(main, [*args, "--format-free"])
+    assert r.exit_code == 0, r.output
+    assert "scope: format-free lemmas (class ieee" in r.output
+    r = CliRunner().invoke(main, [*args, "--no-cache", "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.output)
+    assert d["format_free"] == {} and all(x["scope"] == "format" for x in d["lemmas"])
+    r = CliRunner().invoke(main, [*args, "--format-free", "--cluster", "local:1"])
+    assert r.exit_code == 2 and "--format-free" in r.output
