@@ -208,13 +208,7 @@ def write_cache(alg: Any, fmt: Format, sem: Semantics, inputs: Format, options: 
     path = _cache_file(alg, fmt, sem, inputs, options)
     if path is None or path.exists() or doc.get("verdict") not in ("proved", "counterexample"):
         return
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(json.dumps(doc))
-        tmp.replace(path)
-    except OSError:
-        pass  # a read-only cache only costs time
+    prover.write_cache_entry(path, doc)
 
 
 # --- one proof, where an executor runs it -------------------------------------------------------

@@ -763,14 +763,21 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
     verdict.conformance = conformance
     verdict.seconds = time.monotonic() - t_start
     if use_cache and cpath is not None and verdict.verdict != "unknown":
-        try:
-            cpath.parent.mkdir(parents=True, exist_ok=True)
-            tmp = cpath.with_suffix(f".tmp{os.getpid()}")
-            tmp.write_text(json.dumps(verdict.as_dict()))
-            tmp.replace(cpath)
-        except OSError:
-            pass  # a read-only cache only costs time
+        write_cache_entry(cpath, verdict.as_dict())
     return verdict
+
+
+def write_cache_entry(path: pathlib.Path, doc: dict) -> None:
+    """One JSON document of the proof cache (a verdict, a format-free result), replaced
+    atomically (raabb.outputs.write_text: a reader never sees half an entry, a failed write
+    leaves no temporary file); a read-only cache only costs time."""
+    from raabb.outputs import write_text
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_text(path, json.dumps(doc))
+    except OSError:
+        pass
 
 
 ROUTES = {
@@ -850,14 +857,7 @@ def _read_format_free(key: str) -> dict | None:
 
 
 def _write_format_free(key: str, entry: dict) -> None:
-    path = format_free_dir() / f"{key}.json"
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(json.dumps(entry))
-        tmp.replace(path)
-    except OSError:
-        pass  # a read-only cache only costs time
+    write_cache_entry(format_free_dir() / f"{key}.json", entry)
 
 
 def _ff_result(task: dict, cls: str, entry: dict, seconds: float, *, cached: bool) -> LemmaResult:
@@ -1065,7 +1065,7 @@ class _Proof:
         """
         from proofs.statements import Contract, axis_query
         from raabb.backends.abstract import (FORMAT_RELATIONS, format_free_class,
-                                             format_relations, relations_hold)
+                                             format_relations, failing_relations)
 
         if not tasks or not self.use_format_free:
             return tasks        # not asked (the default): the verdict's format_free is {}
@@ -1074,9 +1074,9 @@ class _Proof:
         if not self.use_format_free:
             why = ("off (not asked: --format-free; or --no-cache: the results live in the "
                    "proof cache)")
-        elif cls is not None and relations_hold(cls, self.fmt, self.inputs):
+        elif cls is not None and failing_relations(cls, self.fmt, self.inputs):
             why = (f"the relations of class {cls} fail at {self.fmt.name}: "
-                   + ", ".join(relations_hold(cls, self.fmt, self.inputs)))
+                   + ", ".join(failing_relations(cls, self.fmt, self.inputs)))
         elif cls is not None and alg_key is None:
             why = "the algorithm's definition has no cache key (algorithm_key)"
         if why or not self.use_format_free:

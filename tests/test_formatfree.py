@@ -17,7 +17,7 @@ import z3
 from raabb import algorithms
 from raabb.backends.abstract import (FORMAT_CONSTANTS, FORMAT_RELATIONS, SYMBOL_PREFIX,
                                      AbstractArith, FormatConstants, format_free_class,
-                                     relations_hold)
+                                     failing_relations)
 from raabb.errors import InvalidParameter
 from raabb.formats import FLOAT16, FLOAT64, Format, Semantics
 from proofs import prover
@@ -40,14 +40,14 @@ def test_relations_hold_at_every_format_of_the_class():
         for m in range(1, 53):
             fmt = Format(e, m)
             assert format_free_class(fmt, Semantics(), FLOAT64) == ("ieee", ""), fmt
-            assert relations_hold("ieee", fmt, FLOAT64) == [], fmt
+            assert failing_relations("ieee", fmt, FLOAT64) == [], fmt
 
 
 def test_a_relation_that_fails_is_reported():
     """Inputs narrower than the format are outside the class, and a relation that fails at
     a format (binary16 inputs against E8M7: q_in > q_sub) is named."""
     assert format_free_class(Format(8, 7), Semantics(), FLOAT16)[0] is None
-    assert "q_in <= q_sub" in relations_hold("ieee", Format(8, 7), FLOAT16)
+    assert "q_in <= q_sub" in failing_relations("ieee", Format(8, 7), FLOAT16)
 
 
 @pytest.mark.parametrize("fmt,sem", [

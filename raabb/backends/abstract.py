@@ -184,7 +184,7 @@ def format_free_class(fmt: Format, sem: Semantics, inputs: Format) -> tuple[str 
     M <= 52). The other semantics choices (NaN min/max, 0*inf, zero signs) add no
     constant: they change the query, which is part of a format-free result's key. The
     class says which symbolic model is built; whether a format may use a format-free
-    result is the exact check of the relations at that format (:func:`relations_hold`).
+    result is the exact check of the relations at that format (:func:`failing_relations`).
     """
     if fmt.subnormals != "ieee":
         return None, f"subnormals '{fmt.subnormals}' (the class needs IEEE subnormals)"
@@ -203,7 +203,7 @@ def format_relations(cls: str) -> list:
     return [rel(sym) for _, rel in FORMAT_RELATIONS[cls]]
 
 
-def relations_hold(cls: str, fmt: Format, inputs: Format) -> list[str]:
+def failing_relations(cls: str, fmt: Format, inputs: Format) -> list[str]:
     """The relations of ``cls`` that fail at (fmt, inputs), checked in exact rational
     arithmetic ([] when all hold: the format-free lemmas of the class apply there)."""
     k = FormatConstants(fmt, inputs)
