@@ -250,9 +250,26 @@ def _run_task(i: int) -> dict:
 STAGE_SHARE, STAGE_MAX = 0.25, 8.0
 
 
+def _fresh(assertions: list) -> tuple[z3.Context, list]:
+    """The assertions copied into a new z3 context.
+
+    z3's heuristics follow the ids of the terms, and the ids of a query built in a worker
+    depend on what that worker built before (which of the two workers took which task
+    first: a scheduling race). Measured on robust at E11M1 under ftz-plain, the same proof
+    run twice from a fresh process took 12.2 s and 8.1 s (abstract queries' CPU 17.6 s and
+    12.5 s). Copied into a fresh context, a query's ids depend on the query alone, so its
+    time is repeatable and does not depend on the order the pool ran the tasks in.
+    """
+    ctx = z3.Context()
+    return ctx, [a.translate(ctx) for a in assertions]
+
+
 def _staged_check(q_assertions: list, left: float, staged: bool):
-    """(status, solver): the SMT core alone, or staged SMT / nlsat / SMT (abstract_solver)."""
+    """(status, solver): the SMT core alone, or staged SMT / nlsat / SMT (abstract_solver),
+    on a copy of the assertions in a fresh context (_fresh): the solver and its model are in
+    that context (translate a model back before evaluating the caller's terms in it)."""
     t0 = time.monotonic()
+    ctx, q_assertions = _fresh(q_assertions)
     stages = [("smt", left)]
     if staged:
         box = min(STAGE_MAX, STAGE_SHARE * left)
@@ -263,7 +280,7 @@ def _staged_check(q_assertions: list, left: float, staged: bool):
         box = rest if box is None else min(box, rest)
         if box <= 0.05:
             break
-        s = abstract_solver(core=core)
+        s = abstract_solver(core=core, ctx=ctx)
         s.set(timeout=max(1, int(box * 1000)))
         s.add(*q_assertions)
         status = _check(s)
@@ -272,7 +289,8 @@ def _staged_check(q_assertions: list, left: float, staged: bool):
     return status, s
 
 
-def abstract_solver(race: bool = False, core: str = "smt") -> z3.Solver:
+def abstract_solver(race: bool = False, core: str = "smt",
+                    ctx: z3.Context | None = None) -> z3.Solver:
     """The solver for abstract (QF_NRA + booleans) queries.
 
     Preprocessing first -- constant propagation, solving the many defining equations of
@@ -289,9 +307,11 @@ def abstract_solver(race: bool = False, core: str = "smt") -> z3.Solver:
     runs both in parallel threads (for the vacuity checks, which are satisfiable and short);
     on two busy cores it starves the SMT core, so the lemmas are staged instead.
     """
-    core = (z3.ParOr("smt", "qfnra-nlsat") if race else
+    ctx = ctx or z3.main_ctx()
+    core = (z3.ParOr("smt", "qfnra-nlsat", ctx=ctx) if race else
             {"smt": "smt", "nlsat": "qfnra-nlsat"}[core])
-    return z3.Then("simplify", "propagate-values", "solve-eqs", "elim-uncnstr", core).solver()
+    return z3.Then("simplify", "propagate-values", "solve-eqs", "elim-uncnstr", core,
+                   ctx=ctx).solver()
 
 
 def _check(solver: z3.Solver) -> str:
@@ -381,21 +401,23 @@ def _solve_abstract(task: dict, q: Any, extra: list, name: str, t0: float) -> tu
     out.update(_second(task, s, status, "abstract", name))
     if status == "unknown":
         out["detail"] = s.reason_unknown() or "timeout"
-    return out, (s.model() if status == "violated" else None)
+    return out, (s.model().translate(z3.main_ctx()) if status == "violated" else None)
 
 
 def _vacuity(task: dict, q: Any, extra: list, name: str, t0: float, left: float) -> str | dict:
     """Whether the premises are satisfiable: ``sat``, ``unknown``, ``empty`` (no input has
     the case: then the result dict of a lemma proved for the empty set), or the result
     dict of a vacuous query (an error the parent raises)."""
-    vac = abstract_solver(race=True)
+    ctx, premises_ = _fresh([*q.premises, *extra])
+    vac = abstract_solver(race=True, ctx=ctx)
     vac.set(timeout=max(1, int(min(VACUITY_SECONDS, left) * 1000)))
-    vac.add(*q.premises, *extra)
+    vac.add(*premises_)
     premises = {"proved": "unsat", "violated": "sat", "unknown": "unknown"}[_check(vac)]
     if premises == "unsat":
-        dom = abstract_solver(race=True)
+        ctx, domain = _fresh([*q.domain, *extra])
+        dom = abstract_solver(race=True, ctx=ctx)
         dom.set(timeout=max(1, int(min(VACUITY_SECONDS, left) * 1000)))
-        dom.add(*q.domain, *extra)
+        dom.add(*domain)
         if _check(dom) == "proved":
             # no input has this case (a positive direction with the box behind the origin
             # is never alive): the lemma holds for the empty set, by the exact definition

@@ -25,11 +25,13 @@ SOLVERS = ("cvc5", "bitwuzla")
 
 
 def _smt2(assertions: list[Any], *, lower_fp: bool) -> str:
-    s = z3.Solver()
+    # in the assertions' own context (the prover solves each query in a fresh one)
+    ctx = assertions[0].ctx if assertions else z3.main_ctx()
+    s = z3.Solver(ctx=ctx)
     if lower_fp:
-        g = z3.Goal()
+        g = z3.Goal(ctx=ctx)
         g.add(*assertions)
-        lowered = z3.Then("simplify", "fpa2bv", "simplify")(g)
+        lowered = z3.Then("simplify", "fpa2bv", "simplify", ctx=ctx)(g)
         s.add(lowered.as_expr())
     else:
         s.add(*assertions)
