@@ -264,14 +264,20 @@ def _fresh(assertions: list) -> tuple[z3.Context, list]:
     return ctx, [a.translate(ctx) for a in assertions]
 
 
-def _staged_check(q_assertions: list, left: float, staged: bool):
+def _staged_check(q_assertions: list, left: float, staged: bool, race: bool = False):
     """(status, solver): the SMT core alone, or staged SMT / nlsat / SMT (abstract_solver),
     on a copy of the assertions in a fresh context (_fresh): the solver and its model are in
     that context (translate a model back before evaluating the caller's terms in it)."""
     t0 = time.monotonic()
     ctx, q_assertions = _fresh(q_assertions)
     stages = [("smt", left)]
-    if staged:
+    if race:
+        # both cores at once (the caller's query is the only one running): measured on W of
+        # the whole-test robust at E11M10, unsat in 87.9 s raced against 83.2 s for the SMT
+        # core alone, where staging (8 s SMT, 8 s nlsat, then SMT again) did not finish in
+        # the 100 s the proof leaves W
+        stages = [("race", left)]
+    elif staged:
         box = min(STAGE_MAX, STAGE_SHARE * left)
         stages = [("smt", box), ("nlsat", box), ("smt", None)]
     status, s = "unknown", None
@@ -280,7 +286,7 @@ def _staged_check(q_assertions: list, left: float, staged: bool):
         box = rest if box is None else min(box, rest)
         if box <= 0.05:
             break
-        s = abstract_solver(core=core, ctx=ctx)
+        s = abstract_solver(race=core == "race", core=core, ctx=ctx)
         s.set(timeout=max(1, int(box * 1000)))
         s.add(*q_assertions)
         status = _check(s)
@@ -304,8 +310,9 @@ def abstract_solver(race: bool = False, core: str = "smt",
     seconds and nlsat not in 120 s. The queries that fail as often as they hold (the rich
     model, A-pair, W) are staged (_staged_check); the base per-axis lemmas of
     directed-rounding designs hold, and the SMT core alone answers them fastest. ``race``
-    runs both in parallel threads (for the vacuity checks, which are satisfiable and short);
-    on two busy cores it starves the SMT core, so the lemmas are staged instead.
+    runs both in parallel threads: for the vacuity checks, which are satisfiable and short,
+    and for W when it is the proof's only query (the whole-test route, two workers). On two
+    busy cores it starves the SMT core, so the lemmas are staged instead.
     """
     ctx = ctx or z3.main_ctx()
     core = (z3.ParOr("smt", "qfnra-nlsat", ctx=ctx) if race else
@@ -392,7 +399,8 @@ def _solve_abstract(task: dict, q: Any, extra: list, name: str, t0: float) -> tu
     staged = task.get("facts") == "rich" or task.get("kind") in ("pair", "whole")
     if task.get("export"):
         _export(task, name, _smt2([*q.assertions, *extra]))
-    status, s = _staged_check([*q.assertions, *extra], left - (time.monotonic() - t0), staged)
+    status, s = _staged_check([*q.assertions, *extra], left - (time.monotonic() - t0), staged,
+                              race=task.get("race", False))
     out = {"status": status, "seconds": time.monotonic() - t0, "detail": q.statement,
            "premises": premises}
     if s is None:
@@ -1183,7 +1191,9 @@ class _Proof:
         found = self.find([], [], [], min(QUICK_SEARCH, self.search_budget))
         if found is not None:
             return self.counterexample(found, route)
-        task = dict(self.base, kind="whole", facts="base")
+        # W is the proof's only query here: with two workers, race the SMT core and nlsat
+        # in two threads (abstract_solver) instead of staging them in one
+        task = dict(self.base, kind="whole", facts="base", race=self.jobs >= 2)
         (r,) = self.solve([task])
         if r["status"] == "violated":
             (task,), (r,) = self.refine([task], [r])
