@@ -60,8 +60,21 @@ SHIPPED = "data/rtl_cost_ecp5.json"
 #: Measured on E11M1 naive (narrow ports): abc9 2723 LUT4 + 866 CCU2C in 58 s of CPU,
 #: abc 2613 LUT4 + 991 CCU2C in 20 s -- the same size within 3 % (LUT4 + 2 CCU2C), three
 #: times faster in the WebAssembly build, which is what makes a 69-design table possible
-SYNTH = ("synth_ecp5 -top {top} -run :map_luts; techmap -map +/lattice/latches_map.v; "
-         "abc -lut 4; clean; synth_ecp5 -top {top} -run map_cells:")
+#:
+#: Before it, the shifters are lowered to gates (``techmap`` of the $shl/$shr/... cells
+#: with yosys' own +/techmap.v, the mapping synth_ecp5 gives them later anyway), after the
+#: same clean-up and width reduction synth_ecp5's coarse step starts with. Why: that coarse
+#: step's ``share`` pass asks a SAT solver, for every pair of shifters, whether one can
+#: serve both, and in these designs the answer is always no (E11M3 naive: 347 pairs, none
+#: shared) while the asking took 76 s of the 89 s synthesis, and grows with M; with the
+#: shifters already gates it has nothing to ask. Measured on E11M3 naive (narrow ports):
+#: 89.1 s -> 12.5 s, 3228 -> 3160 LUT4, the same 1124 CCU2C and 6 MULT18X18D.
+PRE_SYNTH = ("proc; flatten; opt_expr; opt_clean; opt -nodffe -nosdff; wreduce; peepopt; "
+             "opt_clean; techmap -map +/techmap.v t:$shl t:$shr t:$sshl t:$sshr t:$shift "
+             "t:$shiftx; opt_clean")
+SYNTH = (PRE_SYNTH + "; synth_ecp5 -top {top} -run :map_luts; "
+         "techmap -map +/lattice/latches_map.v; abc -lut 4; clean; "
+         "synth_ecp5 -top {top} -run map_cells:")
 #: the cells counted, by what they are
 CELL_KINDS = {"LUT4": "lut4", "CCU2C": "carry", "TRELLIS_FF": "ff", "MULT18X18D": "dsp",
               "PFUMX": "mux", "L6MUX21": "mux", "ALU54B": "dsp_alu"}
