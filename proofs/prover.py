@@ -1194,6 +1194,11 @@ class _Proof:
         # W is the proof's only query here: with two workers, race the SMT core and nlsat
         # in two threads (abstract_solver) instead of staging them in one
         task = dict(self.base, kind="whole", facts="base", race=self.jobs >= 2)
+        # the search time kept back for after the queries (query_deadline) is for a failed
+        # lemma's witness; here the quick search has run, and W is the whole proof: it may
+        # use all but WHOLE_RESERVE s of the budget (a W that fails late then ends in a
+        # shorter search, or unknown, never a verdict that was not replayed)
+        self.query_deadline = max(self.query_deadline, self.deadline - WHOLE_RESERVE)
         (r,) = self.solve([task])
         if r["status"] == "violated":
             (task,), (r,) = self.refine([task], [r])
@@ -1476,6 +1481,8 @@ class _Proof:
 #: seconds of counterexample search as soon as a base-model lemma fails, before the rich
 #: model and the other contracts are tried
 QUICK_SEARCH = 3.0
+#: on the whole-test route: seconds of the budget W leaves for what follows a failed W
+WHOLE_RESERVE = 5.0
 #: the detail of a query a round stopped waiting for (its answer could not change the route)
 NOT_NEEDED = "not needed: the lemmas failed first"
 #: lemmas whose premises are A-miss's (the same axis, case and preconditions; an exact
