@@ -1094,22 +1094,19 @@ class _Proof:
           (premises_of names a query of this proof that then did not run).
         """
         from proofs.statements import Contract, axis_query
-        from raabb.backends.abstract import (FORMAT_RELATIONS, format_free_class,
-                                             format_relations, failing_relations)
+        from raabb.backends.abstract import (FORMAT_RELATIONS, failing_relations,
+                                             format_free_class, format_relations)
 
         if not tasks or not self.use_format_free:
             return tasks        # not asked (the default): the verdict's format_free is {}
         cls, why = format_free_class(self.fmt, self.sem, self.inputs)
         alg_key = algorithm_key(self.alg)
-        if not self.use_format_free:
-            why = ("off (not asked: --format-free; or --no-cache: the results live in the "
-                   "proof cache)")
-        elif cls is not None and failing_relations(cls, self.fmt, self.inputs):
-            why = (f"the relations of class {cls} fail at {self.fmt.name}: "
-                   + ", ".join(failing_relations(cls, self.fmt, self.inputs)))
+        failing = failing_relations(cls, self.fmt, self.inputs) if cls is not None else []
+        if failing:
+            why = f"the relations of class {cls} fail at {self.fmt.name}: " + ", ".join(failing)
         elif cls is not None and alg_key is None:
             why = "the algorithm's definition has no cache key (algorithm_key)"
-        if why or not self.use_format_free:
+        if why:
             self.ff = {"class": None, "format_free": [], "format": _names(tasks),
                        "text": f"format-free lemmas not used: {why}; every lemma per format"}
             return tasks
