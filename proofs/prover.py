@@ -358,11 +358,6 @@ def _evidence_dir(task: dict, prefix: str) -> pathlib.Path:
     return d
 
 
-def _smt2(assertions: list) -> str:
-    s = z3.Solver()
-    s.add(*assertions)
-    return s.to_smt2()
-
 
 def _export(task: dict, name: str, text: str) -> None:
     d = task.get("export")
@@ -398,7 +393,9 @@ def _solve_abstract(task: dict, q: Any, extra: list, name: str, t0: float) -> tu
             return premises, None
     staged = task.get("facts") == "rich" or task.get("kind") in ("pair", "whole")
     if task.get("export"):
-        _export(task, name, _smt2([*q.assertions, *extra]))
+        from proofs.second import smt2_text
+
+        _export(task, name, smt2_text([*q.assertions, *extra]))
     status, s = _staged_check([*q.assertions, *extra], left - (time.monotonic() - t0), staged,
                               race=task.get("race", False))
     out = {"status": status, "seconds": time.monotonic() - t0, "detail": q.statement,

@@ -24,7 +24,8 @@ from raabb.errors import BackendUnavailable
 SOLVERS = ("cvc5", "bitwuzla")
 
 
-def _smt2(assertions: list[Any], *, lower_fp: bool) -> str:
+def smt2_text(assertions: list[Any], *, lower_fp: bool = False) -> str:
+    """SMT-LIB 2 text of the assertions (lower_fp: FP lowered to bit-vectors first)."""
     # in the assertions' own context (the prover solves each query in a fresh one)
     ctx = assertions[0].ctx if assertions else z3.main_ctx()
     s = z3.Solver(ctx=ctx)
@@ -52,7 +53,7 @@ def opinion(name: str, assertions: list[Any], timeout: float, *, kind: str) -> t
             raise BackendUnavailable("--solver cvc5 needs cvc5: pip install cvc5") from e
         # cvc5's default FP solver takes only binary32/64 sorts (its --fp-exp solver has
         # known wrong answers): bit-precise queries go as bit-vectors, like bitwuzla's
-        text = _smt2(assertions, lower_fp=(kind == "bit-precise"))
+        text = smt2_text(assertions, lower_fp=(kind == "bit-precise"))
         slv = cvc5.Solver()
         slv.setOption("tlimit-per", str(max(1, int(timeout * 1000))))
         slv.setLogic("ALL")
@@ -77,7 +78,7 @@ def opinion(name: str, assertions: list[Any], timeout: float, *, kind: str) -> t
             import bitwuzla
         except ImportError as e:
             raise BackendUnavailable("--solver bitwuzla needs bitwuzla: pip install bitwuzla") from e
-        text = _smt2(assertions, lower_fp=True)
+        text = smt2_text(assertions, lower_fp=True)
         fd, path = tempfile.mkstemp(suffix=".smt2")
         try:
             with os.fdopen(fd, "w") as f:
