@@ -519,3 +519,76 @@ def test_the_second_solver_is_asked_about_the_combine_lemma_too():
     c = [lm for lm in v.lemmas if lm.lemma.startswith("C[")]
     assert c and all(lm.second in (lm.status, "unknown") for lm in c)
     assert any(lm.second == lm.status for lm in c)
+
+
+# --- specialising a per-axis query to its case (prover._specialised) ---------------------
+def _spec_pieces(alg_name: str, fmt: Format, lemma: str, case: str, sem=IGNORE):
+    import z3
+    from proofs.statements import Contract, axis_query
+
+    q = axis_query(algorithms.get(alg_name), fmt, sem, FLOAT64, Contract.parse("weak"),
+                   lemma, facts="base")
+    h = q.inputs[0]
+    cc = prover._case_constraint(case, h)
+    flag = (h["parallel"], z3.BoolVal(case == "parallel"))
+    return q, cc, prover._specialised(q, [cc], 30.0, [flag])
+
+
+@pytest.mark.parametrize("alg_name,fmt,sem", [
+    ("robust", Format(5, 2), IGNORE),
+    ("robust", Format(5, 2, "ftz"), FTZ_PLAIN),
+    ("williams", Format(5, 2), IGNORE),
+])
+def test_specialised_query_is_implied_by_the_full_one(alg_name, fmt, sem):
+    """Every model of the full query (premises, case, negated lemma) satisfies the
+    specialised query: its premises are a subset of the full premises, and its goal is
+    equivalent to the full goal under the premises and the case (checked by z3 both
+    ways). So an unsat specialised query proves the case."""
+    import z3
+
+    specialised = 0
+    for lemma in ("A-near", "A-far"):
+        for case in prover.CASES:
+            q, cc, spec = _spec_pieces(alg_name, fmt, lemma, case, sem)
+            if spec is None:
+                continue
+            specialised += 1
+            assertions, decided, _ = spec
+            goal2 = assertions[-1]
+            full_ids = {a.get_id() for a in q.premises}
+            assert all(a.get_id() in full_ids for a in assertions[:-1]), (lemma, case)
+            for a, b in ((q.goal, goal2), (goal2, q.goal)):
+                s = z3.Solver()
+                s.set(timeout=60000)
+                s.add(*q.premises, cc, a, z3.Not(b))
+                assert s.check() == z3.unsat, (lemma, case, "goals differ under the premises")
+    assert specialised >= 8
+
+
+def test_specialising_decides_robusts_direction_and_drops_the_other():
+    """In each non-parallel case the case decides robust's direction select, and the
+    specialised A-far query keeps fewer premises (the other direction's roundings drop
+    out); a parallel case decides nothing but its flag (t_far is the constant +inf)."""
+    for case in prover.CASES:
+        q, _, spec = _spec_pieces("robust", Format(8, 4), "A-far", case)
+        assert spec is not None, case
+        assertions, decided, _ = spec
+        if case == "parallel":
+            assert decided == 0
+            continue
+        assert decided >= 1, case
+        assert len(assertions) < len(q.assertions), case
+
+
+def test_specialised_lemmas_still_refute_a_flipped_direction():
+    """robust with its positive-direction t_far rounded down (mul#0 flipped): the
+    specialised A-far lemma of pos-below is reported violated, and the proof ends in a
+    counterexample that the gmpy2 model and the exact reference confirm."""
+    alg = mutant(algorithms.get("robust"), "flip-mul", 0)
+    v = _prove(alg, Format(5, 3), IGNORE, use_cache=False)
+    assert v.verdict == "counterexample", v.reason
+    far = [lm for lm in v.lemmas if lm.lemma.startswith("A-far") and lm.case == "pos-below"
+           and lm.facts == "base"]
+    assert far and far[0].status == "violated" and "specialised to the case" in far[0].detail
+    exact, hit, _ = replay(alg, v.fmt, v.sem, v.inputs, v.counterexample.vectors)
+    assert exact and not hit
