@@ -381,11 +381,8 @@ def _built(key: tuple, build: Callable[[], Any]) -> Any:
     return _BUILT[key]
 
 
-def _solve_abstract(task: dict, q: Any, extra: list, name: str, t0: float,
-                    assertions: list | None = None) -> tuple[dict, Any]:
-    """Vacuity, then the lemma: (result dict, the model if violated). ``assertions``:
-    the query to solve instead of q's own (_specialised: implied by q's, same premises
-    checked for vacuity)."""
+def _solve_abstract(task: dict, q: Any, extra: list, name: str, t0: float) -> tuple[dict, Any]:
+    """Vacuity, then the lemma: (result dict, the model if violated)."""
     left = task["timeout"]
     if task.get("premises_of"):
         # the premises are those of another query of the proof (checked there)
@@ -395,12 +392,11 @@ def _solve_abstract(task: dict, q: Any, extra: list, name: str, t0: float,
         if isinstance(premises, dict):
             return premises, None
     staged = task.get("facts") == "rich" or task.get("kind") in ("pair", "whole")
-    query = [*(q.assertions if assertions is None else assertions), *extra]
     if task.get("export"):
         from proofs.second import smt2_text
 
-        _export(task, name, smt2_text(query))
-    status, s = _staged_check(query, left - (time.monotonic() - t0), staged,
+        _export(task, name, smt2_text([*q.assertions, *extra]))
+    status, s = _staged_check([*q.assertions, *extra], left - (time.monotonic() - t0), staged,
                               race=task.get("race", False))
     out = {"status": status, "seconds": time.monotonic() - t0, "detail": q.statement,
            "premises": premises}
@@ -454,79 +450,10 @@ def _solve_axis(task: dict, t0: float) -> dict:
     if task.get("query") is not None:
         name += "-format-free"
     extra = [_case_constraint(task["case"], h), *task.get("relations", ())]
-    # the case's own literal: the parallel flag (_case_constraint asserts it or its negation)
-    flag = (h["parallel"], z3.BoolVal(task["case"] == "parallel", ctx=h["parallel"].ctx))
-    spec = _specialised(q, extra, task["timeout"], [flag])
-    out, m = _solve_abstract(task, q, extra, name, t0,
-                             assertions=None if spec is None else spec[0])
-    if spec is not None:
-        out["specialised"] = (f"specialised to the case: {spec[1]} branch condition(s) "
-                              f"decided by it ({spec[2]:.2f} s)")
+    out, m = _solve_abstract(task, q, extra, name, t0)
     if m is not None:
         out["witness"] = _model_inputs(m, h)
     return out
-
-
-#: the time box of one check that a case decides a branch condition (they are small:
-#: the condition's own cone, typically the converters of one input)
-DECIDE_SECONDS = 0.5
-
-
-def _specialised(q: Any, extra: list, left: float,
-                 literals: list = ()) -> tuple[list, int, float] | None:
-    """The query specialised to its case: (assertions, conditions decided, seconds), or
-    None when the case decides none of the algorithm's branch conditions.
-
-    A per-axis query holds every branch of the algorithm's selects (both directions, the
-    origin below, inside or above the slab), but a case (``pos-below``: inv > 0, origin
-    below the box) usually decides which one is taken. For each branch condition c
-    (Query.branch_conditions) this asks whether its own premises, the lemma's domain and
-    the case imply c (or not c): an unsat answer in DECIDE_SECONDS. Each decided c is
-    replaced by its value in the goal, which is simplified, and the premises are sliced
-    again for the new goal (the other branch's roundings drop out).
-
-    Why an unsat of the specialised query proves the lemma's case: the premises and the
-    case imply c = v, so under them the goal and goal[c := v] are equivalent; and the
-    specialised premises are a subset of the premises (slicing only drops constraints).
-    So a model of the full query would be a model of the specialised one. A sat answer is
-    not a verdict either way (a violated lemma only sends the prover to the rich model,
-    other contracts and the concrete search, whose witnesses are replayed). Measured on
-    robust at E11M6 under ftz-plain, A-far's four slow cases: 13.9 s -> 6.1 s of solver
-    time (the decisions 0.3-0.6 s per case) -- see proofs/no_false_miss.md, "Specialising
-    a query to its case".
-    """
-    if q.premises_for is None:
-        return None
-    t0 = time.monotonic()
-    # the case's literals first (``literals``: terms the case constraint asserts outright)
-    # (substituted, not simplified, until the end: simplify rewrites the conditions too)
-    goal = z3.substitute(q.goal, *literals) if literals else q.goal
-    true, false = z3.BoolVal(True, ctx=q.goal.ctx), z3.BoolVal(False, ctx=q.goal.ctx)
-    todo = list({c.get_id(): c for c in q.branch_conditions}.values())
-    decided = 0
-    while todo:
-        c = todo.pop(0)
-        # only the conditions the goal still depends on (A-miss: none of robust's; a
-        # parallel axis: none, its t-values are the constants)
-        if z3.simplify(z3.substitute(goal, (c, true))).eq(
-                z3.simplify(z3.substitute(goal, (c, false)))):
-            continue
-        if time.monotonic() - t0 > min(left, 2 * DECIDE_SECONDS * len(q.branch_conditions)):
-            break
-        for value in (True, False):
-            ctx, a = _fresh([*q.premises_of(c), *q.domain, *extra,
-                             z3.Not(c) if value else c])
-            s = abstract_solver(ctx=ctx)
-            s.set(timeout=max(1, int(min(DECIDE_SECONDS, left) * 1000)))
-            s.add(*a)
-            if s.check() == z3.unsat:
-                goal = z3.substitute(goal, (c, z3.BoolVal(value, ctx=c.ctx)))
-                decided += 1
-                break
-    goal = z3.simplify(goal)
-    if not decided and goal.eq(z3.simplify(q.goal)):
-        return None
-    return [*q.premises_for(goal), goal], decided, time.monotonic() - t0
 
 
 def _solve_pair(task: dict, t0: float) -> dict:
@@ -1085,9 +1012,8 @@ class _Proof:
         if kind != "whole":
             name += f"[{task['contract']}]"
         case = task.get("case", "-") + (f"/{task['case_b']}" if kind == "pair" else "")
-        detail = "; ".join(x for x in (r.get("detail", ""), r.get("specialised", "")) if x)
         self.lemmas.append(LemmaResult(name, case, r["status"], r["seconds"],
-                                       detail=detail, second=r.get("second", ""),
+                                       detail=r.get("detail", ""), second=r.get("second", ""),
                                        facts=task.get("facts", ""),
                                        premises=r.get("premises", "")))
         if r["status"] == "unknown":

@@ -184,13 +184,6 @@ class Query:
     domain: list[Any] = dataclasses.field(default_factory=list)
     inputs: list[dict[str, Any]] = dataclasses.field(default_factory=list)
     extra: dict[str, Any] = dataclasses.field(default_factory=dict)
-    #: per-axis lemmas: the conditions of the algorithm's branch selects
-    #: (AbstractArith.branch_conditions), the premises a condition depends on
-    #: (``premises_of(term)``), and the premises of the same lemma for another goal
-    #: (``premises_for(goal)``): what the prover needs to specialise the query to a case
-    branch_conditions: list[Any] = dataclasses.field(default_factory=list)
-    premises_of: Any = None
-    premises_for: Any = None
 
     @property
     def assertions(self) -> list[Any]:
@@ -306,10 +299,7 @@ def axis_query(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, c: C
     st = AXIS_STATEMENTS[lemma].format(c=c.name)
     ar.enrich([bad, *hyp])
     return Query(lemma, st, [*ar.sliced([bad, *hyp]), *pre, alive, *hyp], bad,
-                 [*ar.input_constraints, *pre, alive], [h], extra,
-                 branch_conditions=list(ar.branch_conditions),
-                 premises_of=lambda term: [*ar.sliced([term]), *pre, alive, *hyp],
-                 premises_for=lambda goal: [*ar.sliced([goal, *hyp]), *pre, alive, *hyp])
+                 [*ar.input_constraints, *pre, alive], [h], extra)
 
 
 def rel_slack(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format) -> Fraction | None:

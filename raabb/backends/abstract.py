@@ -585,10 +585,6 @@ class AbstractArith(Arith):
         #: the fresh results of rounded operations, in evaluation order (tests substitute
         #: concrete images for them)
         self.fresh: list[AVal] = []
-        #: the conditions of the selects between two different computations (each side
-        #: has a value the other lacks: a choice of branch, not a fix-up by a constant),
-        #: in evaluation order: a lemma's case may decide them (select_conditions)
-        self.branch_conditions: list[Any] = []
         self._ids = itertools.count()
         self._qpos = self.consts("q_pos")
         self._om = self.consts("om")
@@ -957,10 +953,6 @@ class AbstractArith(Arith):
         if isinstance(a, ABool) and isinstance(b, ABool):
             return ABool(z3.If(cb, a.b, b.b))
         if isinstance(a, AVal) and isinstance(b, AVal):
-            if not (z3.is_rational_value(a.r) or z3.is_rational_value(b.r)):
-                na, nb = _constant_names([a.r]), _constant_names([b.r])
-                if na - nb and nb - na:
-                    self.branch_conditions.append(cb)
             return AVal(z3.If(cb, a.nan, b.nan), z3.If(cb, a.pinf, b.pinf),
                         z3.If(cb, a.ninf, b.ninf), z3.If(cb, a.r, b.r), z3.If(cb, a.neg, b.neg),
                         _leaves(a.leaves, b.leaves))
