@@ -27,6 +27,7 @@ changes nothing on these vectors, or only after many more calls.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 
 import numpy as np
@@ -59,7 +60,18 @@ class ConformanceReport:
 
 
 def conformance_vectors(inputs: Format, seed: int = 0):
-    """The vectors of the check: uniform, raabb and hard, valid inputs of ``inputs``."""
+    """The vectors of the check: uniform, raabb and hard, valid inputs of ``inputs``.
+
+    They depend on (inputs, seed) alone, so a process that proves many formats (a
+    campaign worker, the service, ``raabb widen``, a benchmark) builds them once: measured
+    0.2-0.5 s of each proof's 0.3-1.0 s check. The arrays are read-only, so no caller can
+    change what the next proof checks.
+    """
+    return _conformance_vectors(inputs, seed)
+
+
+@functools.lru_cache(maxsize=4)
+def _conformance_vectors(inputs: Format, seed: int):
     from proofs.search import round_into, valid_inputs
     from raabb import vectors as vec_mod
 
@@ -67,7 +79,10 @@ def conformance_vectors(inputs: Format, seed: int = 0):
     v = vec_mod.Vectors(*(np.concatenate([getattr(p, f) for p in parts]) for f in
                           ("origin", "inv_dir", "box_min", "box_max", "parallel")))
     v = round_into(v, inputs)
-    return v[valid_inputs(v, inputs)]
+    v = v[valid_inputs(v, inputs)]
+    for f in ("origin", "inv_dir", "box_min", "box_max", "parallel"):
+        getattr(v, f).setflags(write=False)
+    return v
 
 
 def _cols(a: np.ndarray) -> tuple:
