@@ -237,3 +237,17 @@ def test_the_idup_fallback_is_proved_at_e11_and_refuted_at_e8():
     assert v.verdict == "proved", v.reason
     assert v.contract == "weak+far-format"
     _assert_replayed(prove(alg, Format(8, 4), DEFAULT, **QUICK), alg)
+
+
+def test_conformance_vectors_are_built_once_and_read_only():
+    """The check's vectors depend on (inputs, seed) only: a second proof in the process
+    reuses them, and no caller can change them (a write raises)."""
+    from proofs.conformance import PER_WORKLOAD, conformance_vectors
+    from raabb.formats import FLOAT64
+
+    a, b = conformance_vectors(FLOAT64, 0), conformance_vectors(FLOAT64, 0)
+    assert a is b and len(a) >= 10_000 and len(a) <= 3 * PER_WORKLOAD
+    assert conformance_vectors(FLOAT64, 1) is not a
+    with pytest.raises(ValueError):
+        a.origin[0, 0] = 1.0
+    assert not np.shares_memory(a.origin, conformance_vectors(FLOAT64, 1).origin)
