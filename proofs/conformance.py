@@ -76,11 +76,9 @@ def _conformance_vectors(inputs: Format, seed: int):
     from raabb import vectors as vec_mod
 
     parts = [vec_mod.generate(w, PER_WORKLOAD, seed) for w in ("uniform", "raabb", "hard")]
-    v = vec_mod.Vectors(*(np.concatenate([getattr(p, f) for p in parts]) for f in
-                          ("origin", "inv_dir", "box_min", "box_max", "parallel")))
-    v = round_into(v, inputs)
+    v = round_into(vec_mod.Vectors.concat(parts), inputs)
     v = v[valid_inputs(v, inputs)]
-    for f in ("origin", "inv_dir", "box_min", "box_max", "parallel"):
+    for f in vec_mod.FIELDS:
         getattr(v, f).setflags(write=False)
     return v
 

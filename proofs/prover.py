@@ -358,7 +358,6 @@ def _evidence_dir(task: dict, prefix: str) -> pathlib.Path:
     return d
 
 
-
 def _export(task: dict, name: str, text: str) -> None:
     d = task.get("export")
     if d:
