@@ -778,15 +778,15 @@ def prove(alg: Algorithm, fmt: Format, sem: Semantics = DEFAULT_SEMANTICS,
     # be what the lemmas cover (DefinitionMismatch otherwise: an error, never a verdict)
     from proofs.conformance import check_conformance
 
-    conformance = check_conformance(alg, fmt, sem, inputs).as_dict()
     verdict = _prove_uncached(alg, fmt, sem, inputs, deadline=deadline, jobs=jobs,
                               crosscheck=crosscheck, search_budget=search_budget,
                               export_smt2=export_smt2, should_stop=should_stop,
                               on_progress=on_progress, second_solver=second_solver,
                               second_timeout=second_timeout, glue_timeout=glue_timeout,
                               route=route, crosscheck_goals=goals,
-                              format_free=format_free and use_cache)
-    verdict.conformance = conformance
+                              format_free=format_free and use_cache,
+                              conformance=lambda: check_conformance(alg, fmt, sem,
+                                                                    inputs).as_dict())
     verdict.seconds = time.monotonic() - t_start
     if use_cache and cpath is not None and verdict.verdict != "unknown":
         write_cache_entry(cpath, verdict.as_dict())
@@ -899,8 +899,51 @@ def _names(tasks: list[dict]) -> list[str]:
     return [f"{t['lemma']} {t['case']}" for t in tasks]
 
 
-def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, **kw) -> Verdict:
-    return _Proof(alg, fmt, sem, inputs, **kw).run()
+def _prove_uncached(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, *,
+                    conformance: Callable[[], dict], **kw) -> Verdict:
+    """The proof, after the conformance check (a DefinitionMismatch there is an error,
+    never a verdict); the check's result goes into the verdict."""
+    return _Proof(alg, fmt, sem, inputs, **kw).run(conformance)
+
+
+class _Background:
+    """The cross-checks of a format-free proof, started before the conformance check.
+
+    Once the base lemmas are format-free results, what is left at a format is the
+    conformance check, C, the format-free keys (building the symbolic queries: Python
+    work in this process) and G, about 0.8 s together, and X[miss], one bit-precise query
+    of 0.2-1.7 s in a worker. Run one after the other they add up; here X[miss] runs in its
+    own worker from the start, beside that Python work. Only format-free proofs do this:
+    a per-format proof solves the cross-checks in the lemmas' round as before (its two
+    workers are busy with the lemmas; a third process would only share the cores).
+    """
+
+    def __init__(self, proof: "_Proof", tasks: list[dict]) -> None:
+        self.tasks = tasks
+        for t in tasks:
+            t["timeout"] = min(t.get("timeout", math.inf), proof.left())
+        proof.planned += len(tasks)
+        self.pool = _Pool(min(proof.jobs, len(tasks)), tasks)
+        self.pending = {i: self.pool.submit(i) for i in range(len(tasks))}
+        self.closed = False
+
+    def collect(self, proof: "_Proof", needed: bool) -> list[dict]:
+        """The results in task order; ``needed`` false: not waited for (NOT_NEEDED)."""
+        if needed:
+            results = _wait(self.pending, proof.query_deadline + COLLECT_GRACE,
+                            proof.should_stop, proof.on_progress, proof.done, proof.planned)
+        else:
+            results = {i: {"status": "unknown", "seconds": 0.0, "detail": NOT_NEEDED}
+                       for i in self.pending}
+        self.pending = {}
+        self.close()
+        return [results.get(i, {"status": "unknown", "seconds": 0.0, "detail": "not run"})
+                for i in range(len(self.tasks))]
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self.pool.close(terminate=True)
 
 
 class _Proof:
@@ -1067,6 +1110,15 @@ class _Proof:
         return st
 
     # --- format-free lemmas (issue 10) ---------------------------------------------------
+    def format_free_applies(self) -> bool:
+        """Whether format_free() can settle lemmas here: (fmt, sem, inputs) is in a class,
+        its relations hold and the algorithm has a cache key (the same tests, in order)."""
+        from raabb.backends.abstract import failing_relations, format_free_class
+
+        cls, _ = format_free_class(self.fmt, self.sem, self.inputs)
+        return (cls is not None and not failing_relations(cls, self.fmt, self.inputs)
+                and algorithm_key(self.alg) is not None)
+
     def format_free(self, tasks: list[dict]) -> list[dict]:
         """Settle the base per-axis lemma tasks that are instances of format-free lemmas;
         return the others (to be solved at this format, as before).
@@ -1090,8 +1142,9 @@ class _Proof:
           (premises_of names a query of this proof that then did not run).
         """
         from proofs.statements import Contract, axis_query
-        from raabb.backends.abstract import (FORMAT_RELATIONS, failing_relations,
+        from raabb.backends.abstract import (FORMAT_RELATIONS, SYMBOL_PREFIX, failing_relations,
                                              format_free_class, format_relations)
+        from raabb.backends.abstract import _q as _rational
 
         if not tasks or not self.use_format_free:
             return tasks        # not asked (the default): the verdict's format_free is {}
@@ -1118,8 +1171,13 @@ class _Proof:
                 built[lm] = (q, sorted({a.sexpr() for a in q.assertions}))
             q, texts = built[lm]
             case_c = _case_constraint(t["case"], q.inputs[0])
+            # the format constants an algorithm constant equals here (robust's 2^emin under
+            # plain flush): pinned to that value, which holds at this format by construction
+            # and is part of the key (a format where the constant means something else
+            # builds other relations, hence another key)
+            pins = [z3.Real(SYMBOL_PREFIX + n) == _rational(v) for n, v in sorted(q.pinned.items())]
             key = format_free_key(alg_key, self.sem, self.fmt, cls, t, texts,
-                                  [case_c, *relations])
+                                  [case_c, *relations, *pins])
             entry = _read_format_free(key)
             if entry is not None and entry.get("status") == "proved":
                 settled.add((lm, t["case"]))
@@ -1128,7 +1186,7 @@ class _Proof:
             elif entry is None:
                 # its own vacuity check: the symbolic premises (with the relations) are
                 # not those of any per-format query
-                todo.append(dict(t, query=q, relations=relations, ff_key=key,
+                todo.append(dict(t, query=q, relations=[*relations, *pins], ff_key=key,
                                  premises_of="", timeout=FORMAT_FREE_SECONDS))
             # else: cached sat: not format-free; the per-format query decides
         if todo:
@@ -1166,10 +1224,23 @@ class _Proof:
         return rest
 
     # --- the route ----------------------------------------------------------------------
-    def run(self) -> Verdict:
-        if self.alg.decomposed:
-            return self.run_decomposed()
-        return self.run_whole()
+    def run(self, conformance: Callable[[], dict] | None = None) -> Verdict:
+        """The proof; ``conformance`` (the engines-against-proof check) runs first and its
+        result goes into the verdict. A format-free proof starts its cross-checks before
+        it (_Background); every other proof runs it before anything else."""
+        self._bg: _Background | None = None
+        try:
+            if self.alg.decomposed and self.use_format_free and self.format_free_applies():
+                side = self.side_tasks()
+                if side:
+                    self._bg = _Background(self, side)
+            checked = conformance() if conformance is not None else {}
+            v = self.run_decomposed() if self.alg.decomposed else self.run_whole()
+            v.conformance = checked
+            return v
+        finally:
+            if self._bg is not None:
+                self._bg.close()
 
     def verdict(self, verdict: str, contract: str = "", route: str = "", **kw) -> Verdict:
         model = rounding_model_basis(self.fmt, self.sem) + (RICH_NOTE if self.rich_used else "")
@@ -1223,7 +1294,6 @@ class _Proof:
         # 2. the per-axis lemmas under it (base facts), the cross-checks and W beside them;
         # those that are instances of format-free lemmas first (only the rest run here)
         tasks = self.format_free(self.lemma_tasks(c0, c0.axis_lemmas, CASES, "base"))
-        side = self.side_tasks()
         n = len(tasks)
 
         def lemmas_failed(res: dict) -> bool:
@@ -1232,7 +1302,18 @@ class _Proof:
             return (all(i in res for i in range(n))
                     and any(res[i]["status"] != "proved" for i in range(n)))
 
-        results = self.solve(tasks + side, enough=lemmas_failed)
+        if self._bg is None:
+            side = self.side_tasks()
+            results = self.solve(tasks + side, enough=lemmas_failed)
+        else:
+            # the cross-checks started before the conformance check (_Background)
+            side = self._bg.tasks
+            results = self.solve(tasks, enough=lemmas_failed)
+            side_res = self._bg.collect(self, needed=not lemmas_failed(dict(enumerate(results))))
+            for t, r in zip(side, side_res):
+                if r.get("detail") != NOT_NEEDED:
+                    self.record(t, r)
+            results = results + side_res
         side_results = results[n:]
         self._cross = [(t, r) for t, r in zip(side, side_results)
                        if t["kind"] == "cross" and r["status"] == "violated"]

@@ -175,6 +175,9 @@ class Query:
             unsatisfiable the lemma's case is empty by definition, not vacuous.
         inputs: for axis and whole queries, per axis a dict of the input terms.
         extra: other named terms worth reading from a model.
+        pinned: for a symbolic query, the format constants an algorithm constant equals at
+            the format it was built at (AbstractArith.pinned): the prover adds
+            ``fmt_<name> == value`` to the query's relations.
     """
 
     name: str
@@ -184,6 +187,7 @@ class Query:
     domain: list[Any] = dataclasses.field(default_factory=list)
     inputs: list[dict[str, Any]] = dataclasses.field(default_factory=list)
     extra: dict[str, Any] = dataclasses.field(default_factory=dict)
+    pinned: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     @property
     def assertions(self) -> list[Any]:
@@ -299,7 +303,7 @@ def axis_query(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format, c: C
     st = AXIS_STATEMENTS[lemma].format(c=c.name)
     ar.enrich([bad, *hyp])
     return Query(lemma, st, [*ar.sliced([bad, *hyp]), *pre, alive, *hyp], bad,
-                 [*ar.input_constraints, *pre, alive], [h], extra)
+                 [*ar.input_constraints, *pre, alive], [h], extra, dict(ar.pinned))
 
 
 def rel_slack(alg: Algorithm, fmt: Format, sem: Semantics, inputs: Format) -> Fraction | None:

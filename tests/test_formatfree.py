@@ -33,14 +33,19 @@ def _cache(tmp_path, monkeypatch):
     monkeypatch.setenv("RAABB_CACHE", str(tmp_path / "cache"))
 
 
-def test_relations_hold_at_every_format_of_the_class():
-    """Every relation of class ieee holds, in exact rationals, at each IEEE format E = 2..11,
-    M = 1..52 with binary64 inputs, and each such format is in the class."""
+@pytest.mark.parametrize("sub", ["ieee", "ftz"])
+def test_relations_hold_at_every_format_of_the_class(sub):
+    """Every relation of class ieee (ftz) holds, in exact rationals, at each IEEE (FTZ)
+    format E = 2..11, M = 1..52 with binary64 inputs, and each such format is in the class
+    (under either flush mode)."""
+    sems = [Semantics()] if sub == "ieee" else [
+        Semantics(), Semantics(ftz_convert="directed", ftz_ops="directed")]
     for e in range(2, 12):
         for m in range(1, 53):
-            fmt = Format(e, m)
-            assert format_free_class(fmt, Semantics(), FLOAT64) == ("ieee", ""), fmt
-            assert failing_relations("ieee", fmt, FLOAT64) == [], fmt
+            fmt = Format(e, m, sub)
+            for sem in sems:
+                assert format_free_class(fmt, sem, FLOAT64) == (sub, ""), fmt
+            assert failing_relations(sub, fmt, FLOAT64) == [], fmt
 
 
 def test_a_relation_that_fails_is_reported():
@@ -51,26 +56,33 @@ def test_a_relation_that_fails_is_reported():
 
 
 @pytest.mark.parametrize("fmt,sem", [
-    (Format(5, 3, "ftz"), Semantics()),
     (Format(5, 3, "flopoco"), Semantics(overflow="inf", convert="phase1", zero_sign="rne")),
+    (Format(5, 3, "ftz"), Semantics(convert="phase1")),
     (Format(8, 7), Semantics(overflow="inf")),
-], ids=["ftz", "flopoco", "overflow-inf"])
+], ids=["flopoco", "ftz-phase1", "overflow-inf"])
 def test_formats_outside_the_class_are_refused_symbolically(fmt, sem):
-    """FTZ, FloPoCo's datapath and overflow to infinity read other constants: no class, and
-    a symbolic model of them is refused naming the reason."""
+    """FloPoCo's datapath, the phase-1 converters and overflow to infinity read other
+    constants: no class, and a symbolic model of them is refused naming the reason."""
     cls, why = format_free_class(fmt, sem, FLOAT64)
     assert cls is None and why
     with pytest.raises(InvalidParameter, match="symbolic"):
         AbstractArith(fmt, sem, FLOAT64, symbolic=True)
 
 
-@pytest.mark.parametrize("fmt", [Format(5, 3), Format(2, 1), Format(11, 52)], ids=str)
-def test_the_per_format_query_is_an_instance_of_the_symbolic_one(fmt):
+FTZ_DIRECTED = Semantics(ftz_convert="directed", ftz_ops="directed")
+
+
+@pytest.mark.parametrize("fmt,sem", [
+    (Format(5, 3), Semantics()), (Format(2, 1), Semantics()), (Format(11, 52), Semantics()),
+    (Format(5, 3, "ftz"), Semantics()), (Format(11, 52, "ftz"), Semantics()),
+    (Format(2, 1, "ftz"), FTZ_DIRECTED)], ids=str)
+def test_the_per_format_query_is_an_instance_of_the_symbolic_one(fmt, sem):
     """Substituting the format's constants for the symbols in the symbolic A-far query gives
-    exactly (term for term) the per-format query: the instance step of §8c."""
+    exactly (term for term) the per-format query: the instance step of §8c (IEEE, and FTZ
+    under plain and directed flush: robust builds its directed-flush muxes there)."""
     alg, c = algorithms.get("robust"), Contract("weak")
-    q_sym = axis_query(alg, fmt, Semantics(), FLOAT64, c, "A-far", symbolic=True)
-    q_fmt = axis_query(alg, fmt, Semantics(), FLOAT64, c, "A-far")
+    q_sym = axis_query(alg, fmt, sem, FLOAT64, c, "A-far", symbolic=True)
+    q_fmt = axis_query(alg, fmt, sem, FLOAT64, c, "A-far")
     k = FormatConstants(fmt, FLOAT64)
     subst = [(z3.Real(SYMBOL_PREFIX + n), k(n)) for n in FORMAT_CONSTANTS]
     got = [z3.substitute(a, *subst) for a in q_sym.assertions]
@@ -107,13 +119,15 @@ def test_format_free_proof_is_reused_at_the_next_format():
 
 
 def test_outside_the_class_every_lemma_is_per_format_and_said_so():
-    """Under FTZ the format-free step changes nothing and the verdict names the reason."""
-    p = prover._Proof(algorithms.get("robust"), Format(5, 3, "ftz"), Semantics(), FLOAT64,
+    """With inputs narrower than the format the format-free step changes nothing and the
+    verdict names the reason."""
+    p = prover._Proof(algorithms.get("robust"), Format(8, 7), Semantics(), FLOAT16,
                       deadline=1e18, jobs=1, crosscheck=0.0, search_budget=0.0,
                       export_smt2=None, should_stop=None, on_progress=None, format_free=True)
     tasks = p.lemma_tasks(Contract("weak"), Contract("weak").axis_lemmas, prover.CASES, "base")
+    assert not p.format_free_applies()
     assert p.format_free(tasks) == tasks
-    assert p.ff["class"] is None and "subnormals 'ftz'" in p.ff["text"]
+    assert p.ff["class"] is None and "narrower than E8M7" in p.ff["text"]
     assert len(p.ff["format"]) == 21 and p.ff["format_free"] == []
 
 
@@ -152,19 +166,28 @@ def test_format_free_verdicts_agree_with_per_format_ones(name, fmt):
     assert (warm.verdict, warm.contract) == (ref2.verdict, ref2.contract)
 
 
-@pytest.mark.parametrize("name", ["robust", pytest.param("interval-as-printed",
-                                                           marks=pytest.mark.slow)])
-def test_format_free_lemmas_agree_with_exhaustive_enumeration(name):
-    """At E2M1 with E2M2 inputs (in the class) every single-axis input is enumerated: a
-    lemma proved format-free has no concrete violation, and one with a violation is not
-    proved format-free (it fell back to its per-format query)."""
+TINY = {"ieee": (Format(2, 1), Format(2, 2), Semantics(nan_minmax="propagate")),
+        "ftz-plain": (Format(3, 1, "ftz"), Format(3, 2), Semantics()),
+        "ftz-directed": (Format(3, 1, "ftz"), Format(3, 2), FTZ_DIRECTED)}
+
+
+@pytest.mark.parametrize("name,tiny", [
+    ("robust", "ieee"), ("robust", "ftz-plain"), ("interval", "ftz-plain"),
+    pytest.param("robust", "ftz-directed", marks=pytest.mark.slow),
+    pytest.param("interval-as-printed", "ieee", marks=pytest.mark.slow)])
+def test_format_free_lemmas_agree_with_exhaustive_enumeration(name, tiny):
+    """At E2M1 with E2M2 inputs (class ieee), and E3M1-ftz with E3M2 inputs (class ftz,
+    under both flush modes), every single-axis input is enumerated: a lemma proved
+    format-free has no concrete violation, and one with a violation is not proved
+    format-free (it fell back to its per-format query). interval under plain flush is
+    unsafe there (tests/test_prove.py): its violated lemmas must not be format-free."""
     from tests.test_prove import _enumerate_axis
 
-    fmt, inputs, sem = Format(2, 1), Format(2, 2), Semantics(nan_minmax="propagate")
+    fmt, inputs, sem = TINY[tiny]
     alg = algorithms.get(name)
     v = prove(alg, fmt, sem, inputs, jobs=2, crosscheck=0.0, search_budget=2.0,
               format_free=True)
-    assert v.format_free["class"] == "ieee", v.format_free
+    assert v.format_free["class"] == fmt.subnormals, v.format_free
     counts = _enumerate_axis(alg, fmt, sem, inputs)
     ff = [x for x in v.lemmas if x.scope == "format-free"]
     assert ff and all(x.status == "proved" for x in ff)
@@ -181,22 +204,75 @@ def test_format_free_lemmas_agree_with_exhaustive_enumeration(name):
         assert not (len(cases.get(lemma, ())) == 7 and counts[key] > 0), (lemma, counts)
         if counts[key] > 0:
             violated.add(lemma)
-    if name == "interval-as-printed":
+    if name != "robust":
         assert violated, counts
         assert v.verdict == "counterexample" and v.format_free["format"]
 
 
 def test_a_datapath_outside_the_class_is_proved_per_format():
-    """robust under FTZ (directed flush) is proved with every lemma per format, said so."""
-    v = prove(algorithms.get("robust"), Format(5, 3, "ftz"),
-              Semantics(ftz_convert="directed", ftz_ops="directed"), **FAST)
-    assert v.verdict == "proved"
+    """robust on FloPoCo's datapath (tiny inputs, where it is proved) is proved with every
+    lemma per format, said so."""
+    from raabb.formats import DATAPATHS
+
+    sem = Semantics(**{k: v for k, v in DATAPATHS["flopoco"].items() if k != "subnormals"})
+    v = prove(algorithms.get("robust"), Format(3, 2, "flopoco"), sem, Format(2, 1), **FAST)
+    assert v.verdict == "proved", v.reason
     assert v.format_free["class"] is None and "not used" in v.format_free["text"]
     assert all(x.scope == "format" for x in v.lemmas)
 
 
+@pytest.mark.parametrize("sem", [Semantics(), FTZ_DIRECTED], ids=["ftz-plain", "ftz-directed"])
+def test_ftz_formats_are_a_class_of_their_own(sem):
+    """Under FTZ (either flush) robust's 21 base lemmas are format-free (class ftz): proved
+    at E8M7, reused at E8M4, and the verdict equals the per-format one. Under plain flush
+    the directed-flush muxes hold the constant 2^emin, pinned to the symbol nrm, so E11
+    gets queries of its own (other relations, another key: proved format-free again, never
+    a wrong reuse)."""
+    alg = algorithms.get("robust")
+    v1 = prove(alg, Format(8, 7, "ftz"), sem, **FAST)
+    assert v1.verdict == "proved" and v1.format_free["class"] == "ftz", v1.format_free
+    assert v1.format_free["proved_now"] == 21
+    v2 = prove(alg, Format(8, 4, "ftz"), sem, **FAST)
+    ref = prove(alg, Format(8, 4, "ftz"), sem, use_cache=False, **FAST)
+    assert (v2.verdict, v2.contract) == (ref.verdict, ref.contract) == ("proved", "weak")
+    assert v2.format_free["reused"] == 21 and v2.format_free["proved_now"] == 0
+    v3 = prove(alg, Format(11, 4, "ftz"), sem, **FAST)
+    assert v3.verdict == "proved"
+    if sem == FTZ_DIRECTED:      # no muxes, no constant: the E8 proofs serve E11 too
+        assert v3.format_free["reused"] == 21
+    else:
+        assert v3.format_free["reused"] == 0 and v3.format_free["proved_now"] == 21
+
+
+def test_an_algorithm_constant_equal_to_a_format_constant_is_pinned():
+    """robust under plain flush writes 2^emin as a constant: the symbolic query pins nrm
+    (and q_pos, equal under FTZ) to it, and without the pin the relations admit an nrm
+    above the constant, where the directed flush is wrong: the symbolic query alone is sat,
+    with the pin unsat (so the pin is what makes the lemma format-free, and it is true at
+    the format by construction)."""
+    from fractions import Fraction
+    from raabb.backends.abstract import _q, format_relations
+
+    fmt, alg, c = Format(8, 7, "ftz"), algorithms.get("robust"), Contract("weak")
+    q = axis_query(alg, fmt, Semantics(), FLOAT64, c, "A-far", symbolic=True)
+    assert q.pinned == {"nrm": Fraction(2) ** -126, "q_pos": Fraction(2) ** -126}
+    pins = [z3.Real(SYMBOL_PREFIX + n) == _q(v) for n, v in q.pinned.items()]
+    case = prover._case_constraint("pos-below", q.inputs[0])
+    answers = []
+    for extra in ([], pins):
+        s = z3.Solver()
+        s.set(timeout=60000)
+        s.add(*q.assertions, case, *format_relations("ftz"), *extra)
+        answers.append(s.check())
+    assert answers == [z3.sat, z3.unsat]
+    # IEEE: no algorithm constant stands for a format constant
+    assert axis_query(alg, Format(8, 7), Semantics(), FLOAT64, c, "A-far",
+                      symbolic=True).pinned == {}
+
+
 def test_relations_table_names_only_known_constants():
-    """Each relation of each class reads only constants that FormatConstants defines."""
+    """Each relation of each class reads only constants that FormatConstants defines (and
+    holds at a format of its class)."""
     seen = {}
 
     class Probe(dict):
@@ -204,9 +280,9 @@ def test_relations_table_names_only_known_constants():
             raise AssertionError(f"unknown constant {key}")
 
     for cls, rels in FORMAT_RELATIONS.items():
-        vals = Probe({n: FormatConstants(Format(8, 7)).value(n) for n in FORMAT_CONSTANTS})
+        vals = Probe({n: FormatConstants(Format(8, 7, cls)).value(n) for n in FORMAT_CONSTANTS})
         for text, rel in rels:
-            seen[text] = rel(vals)
+            seen[(cls, text)] = rel(vals)
     assert all(seen.values())
 
 

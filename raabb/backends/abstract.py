@@ -124,6 +124,9 @@ FORMAT_CONSTANTS: dict[str, Any] = {
     "q_in": lambda fmt, inp: inp.min_positive,              # the input format's least positive
     "om_in": lambda fmt, inp: inp.max_finite,               # the input format's Omega
 }
+#: the constants of the format itself (not of the input format) that an algorithm constant
+#: may stand for (AbstractArith.pinned)
+PINNABLE = ("q_sub", "q_pos", "nrm", "om", "big", "thr")
 #: the symbols' names in z3 (no fresh value of a query starts with it: those take a prefix
 #: "a_", "b_", ... from AbstractArith)
 SYMBOL_PREFIX = "fmt_"
@@ -172,6 +175,22 @@ FORMAT_RELATIONS: dict[str, tuple[tuple[str, Any], ...]] = {
         ("q_in <= q_sub", lambda c: c["q_in"] <= c["q_sub"]),
         ("om_in >= om", lambda c: c["om_in"] >= c["om"]),
     ),
+    # flush-to-zero (either flush mode: the flush bound is the symbol nrm, the flush mode
+    # is part of the query, hence of its key)
+    "ftz": (
+        ("q_pos = nrm", lambda c: c["q_pos"] == c["nrm"]),
+        ("q_sub > 0", lambda c: c["q_sub"] > 0),
+        ("q_sub <= nrm", lambda c: c["q_sub"] <= c["nrm"]),
+        ("nrm <= 1", lambda c: c["nrm"] <= 1),
+        ("om >= 3", lambda c: c["om"] >= 3),
+        ("big > om", lambda c: c["big"] > c["om"]),
+        ("4 om >= 3 big", lambda c: 4 * c["om"] >= 3 * c["big"]),
+        ("thr > om", lambda c: c["thr"] > c["om"]),
+        ("thr <= big", lambda c: c["thr"] <= c["big"]),
+        ("q_in > 0", lambda c: c["q_in"] > 0),
+        ("q_in <= nrm", lambda c: c["q_in"] <= c["nrm"]),
+        ("om_in >= om", lambda c: c["om_in"] >= c["om"]),
+    ),
 }
 
 
@@ -181,20 +200,25 @@ def format_free_class(fmt: Format, sem: Semantics, inputs: Format) -> tuple[str 
     ``ieee``: IEEE subnormals (so no flush: the converters' and operators' FTZ modes are
     ignored), IEEE overflow, IEEE converters (not phase 1), and an input format at least
     as wide as the format in exponent range and precision (binary64 for every E <= 11,
-    M <= 52). The other semantics choices (NaN min/max, 0*inf, zero signs) add no
-    constant: they change the query, which is part of a format-free result's key. The
-    class says which symbolic model is built; whether a format may use a format-free
-    result is the exact check of the relations at that format (:func:`failing_relations`).
+    M <= 52). ``ftz``: the same with flush-to-zero (IEEE's exponent range, no
+    subnormals), under either flush mode: the flush rules read only the least normal
+    (``nrm``, a symbol) and the flush mode is part of the query. The other semantics
+    choices (NaN min/max, 0*inf, zero signs, flush modes) add no constant: they change
+    the query, which is part of a format-free result's key. The class says which
+    symbolic model is built; whether a format may use a format-free result is the exact
+    check of the relations at that format (:func:`failing_relations`). FloPoCo's format
+    and datapath stay outside: its phase-1 model reads the format's constants directly.
     """
-    if fmt.subnormals != "ieee":
-        return None, f"subnormals '{fmt.subnormals}' (the class needs IEEE subnormals)"
+    if fmt.subnormals not in ("ieee", "ftz"):
+        return None, (f"subnormals '{fmt.subnormals}' (the classes need IEEE subnormals or "
+                      "IEEE's range with flush-to-zero)")
     if sem.overflow != "ieee":
-        return None, f"overflow '{sem.overflow}' (the class needs IEEE overflow)"
+        return None, f"overflow '{sem.overflow}' (the classes need IEEE overflow)"
     if sem.convert != "ieee":
-        return None, f"converters '{sem.convert}' (the class needs IEEE converters)"
+        return None, f"converters '{sem.convert}' (the classes need IEEE converters)"
     if inputs.frac_bits < fmt.frac_bits or inputs.emax < fmt.emax:
         return None, f"inputs {inputs.name} narrower than {fmt.name}"
-    return "ieee", ""
+    return fmt.subnormals, ""
 
 
 def format_relations(cls: str) -> list:
@@ -544,8 +568,8 @@ class AbstractArith(Arith):
         symbolic: the format constants of the rounding model, the value set and the inputs
             (FORMAT_CONSTANTS) are z3 symbols, not fmt's values (a format-free query; the
             prover adds the relations of the class, :func:`format_relations`). Refused
-            outside every class of FORMAT_RELATIONS (InvalidParameter): the phase-1 and
-            flush models read other constants. fmt still decides the structure (which
+            outside every class of FORMAT_RELATIONS (InvalidParameter): the phase-1
+            model reads the format's constants directly. fmt still decides the structure (which
             facts apply, whether inputs convert exactly) and the algorithm's constants.
     """
 
@@ -569,6 +593,12 @@ class AbstractArith(Arith):
                                        "format-free class (" + ", ".join(FORMAT_RELATIONS)
                                        + ")", why)
         self.symbolic = symbolic
+        #: symbolic only: the format constants (name -> value at fmt) that a constant of the
+        #: algorithm equals (const). The algorithm's constants stay concrete, so a symbolic
+        #: query holding robust's directed-flush bound 2^emin (ar.const) would otherwise
+        #: let the symbol nrm differ from it; the prover adds fmt_<name> == value to the
+        #: query's relations (true at fmt by construction, and part of its key)
+        self.pinned: dict[str, Fraction] = {}
         #: the terms of the format constants (concrete unless symbolic)
         self.consts = FormatConstants(fmt, inputs, symbolic)
         self.rich = facts == "rich"
@@ -991,6 +1021,10 @@ class AbstractArith(Arith):
             return v
         neg = _TRUE if math.copysign(1.0, value) < 0 else _FALSE
         f = Fraction(value)
+        if self.symbolic and f != 0:
+            for name in PINNABLE:
+                if abs(f) == self.consts.value(name):
+                    self.pinned[name] = abs(f)
         if f != 0 and not _representable(f, self.fmt):
             raise InvalidParameter("constant", f"a value of {self.fmt.name}", value)
         v = AVal(_FALSE, _FALSE, _FALSE, _q(f), neg)
