@@ -71,6 +71,11 @@ def campaign_group() -> None:
 @click.option("--crosscheck-goals", default=None,
               help="Which cross-checks: miss, all, or a comma list (raabb prove --help) "
                    "[new: miss].")
+@click.option("--format-free/--per-format", "format_free", default=None,
+              help="Prove the base per-axis lemmas once per class with the format's "
+                   "constants symbolic and reuse them at every format where the class's "
+                   "relations hold (raabb prove --format-free; proofs/no_false_miss.md §8c) "
+                   "[new: per format].")
 @click.option("--search", "search_budget", type=float, default=None,
               help="Seconds of counterexample search [new: 20].")
 @click.option("--glue-timeout", type=float, default=None, help="Time box of W (s) [new: 0].")
@@ -89,7 +94,8 @@ def campaign_group() -> None:
 def run_cmd(name: str, store_path: str, algorithm: str | None, exp_: str | None,
             mant: str | None, semantics: str | None, inputs: str | None,
             timeout: float | None, jobs: int | None, crosscheck: float | None,
-            crosscheck_goals: str | None, search_budget: float | None, glue_timeout: float | None,
+            crosscheck_goals: str | None, format_free: bool | None, search_budget: float | None,
+            glue_timeout: float | None,
             second_solver: str | None, retry_unknown: bool, no_cache: bool, quiet: bool,
             as_json: bool, **kw: Any) -> None:
     """Run campaign NAME, or continue it: every task not yet in the store.
@@ -118,7 +124,8 @@ def run_cmd(name: str, store_path: str, algorithm: str | None, exp_: str | None,
              "inputs": inputs}
     options = {"timeout": timeout, "jobs": jobs, "crosscheck": crosscheck,
                "search_budget": search_budget, "glue_timeout": glue_timeout,
-               "second_solver": second_solver, "crosscheck_goals": crosscheck_goals}
+               "second_solver": second_solver, "crosscheck_goals": crosscheck_goals,
+               "format_free": format_free}
     stored = store.spec(name)
     if stored is not None and all(v is None for v in given.values()) \
             and all(v is None for v in options.values()):
@@ -135,7 +142,8 @@ def run_cmd(name: str, store_path: str, algorithm: str | None, exp_: str | None,
                     "semantics": ",".join(stored["semantics"]),
                     "inputs": ",".join(i.replace(",", ":") for i in stored["inputs"])}
             given = {k: v if v is not None else base[k] for k, v in given.items()}
-            options = {k: v if v is not None else stored["options"][k]
+            # (an option the store predates has its default there)
+            options = {k: v if v is not None else stored["options"].get(k, campaign.OPTIONS[k])
                        for k, v in options.items()}
         spec = campaign.make_spec(
             [a.strip() for a in (given["algorithm"] or "robust").split(",") if a.strip()],

@@ -68,7 +68,7 @@ ALL_SEMANTICS = ("default", "propagate", "ternary+0*inf=0", "ftz-plain", "ftz-di
 #: the proof options a campaign fixes (prove()'s keyword arguments) and their defaults
 OPTIONS = {"timeout": 120.0, "jobs": 1, "crosscheck": 2.0, "search_budget": 20.0,
            "glue_timeout": 0.0, "second_solver": None, "second_timeout": 30.0,
-           "crosscheck_goals": "miss"}
+           "crosscheck_goals": "miss", "format_free": False}
 
 
 # --- the axes -------------------------------------------------------------------------------
@@ -148,6 +148,8 @@ def check_options(options: dict) -> dict:
             or not 1 <= out["jobs"] <= 64:
         raise InvalidParameter("--jobs", "an integer in 1..64", out["jobs"])
     out["crosscheck_goals"] = ",".join(prover.parse_cross_goals(out["crosscheck_goals"]))
+    if not isinstance(out["format_free"], bool):
+        raise InvalidParameter("--format-free", "true or false", out["format_free"])
     return out
 
 
@@ -313,7 +315,7 @@ class PlannedTask:
 
 def plan(spec: dict) -> list[PlannedTask]:
     """The tasks of a campaign, in a fixed order: algorithm, semantics, inputs, E, M."""
-    options = spec["options"]
+    options = {**OPTIONS, **spec["options"]}   # a store written before an option existed
     out = []
     for a in spec["algorithms"]:
         ref = isolation.ref_of(a)
@@ -359,7 +361,7 @@ def run_campaign(store: Store, name: str, spec: dict, executor: Executor, *,
     """
     tasks = plan(spec)
     store.define(name, spec, [t.row for t in tasks])
-    options = spec["options"]
+    options = {**OPTIONS, **spec["options"]}   # a store written before an option existed
     done_before = store.results(name)
     todo: list[PlannedTask] = []
     skipped = 0

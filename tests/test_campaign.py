@@ -204,3 +204,23 @@ def test_campaign_run_bad_input(tmp_path):
     assert r.exit_code == 2 and "--semantics must be" in r.output
     r = run("campaign", "show", "x", "--store", str(tmp_path / "none.db"))
     assert r.exit_code == 2 and "--store must be an existing results store" in r.output
+
+
+def test_a_format_free_campaign_reuses_the_lemmas_across_formats(tmp_path, monkeypatch):
+    """--format-free: the campaign's proofs use the format-free lemmas (class ieee, and ftz
+    under plain flush), the second width of each reuses all 21 base lemmas, the spec keeps
+    the option, and a re-run without options continues the same campaign."""
+    monkeypatch.setenv("RAABB_CACHE", str(tmp_path / "cache"))
+    db = str(tmp_path / "ff.db")
+    axes = ["--algorithm", "robust", "--exp", "5", "--mant", "2,3", "--semantics",
+            "default,ftz-plain", "--crosscheck", "0", "--format-free"]
+    r = run("campaign", "run", "ff", "--store", db, *axes)
+    assert r.exit_code == 0, r.output
+    doc = json.loads(run("campaign", "show", "ff", "--store", db, "--json").output)
+    assert doc["spec"]["options"]["format_free"] is True
+    ff = {row["task"]: row["verdict_doc"]["format_free"] for row in doc["rows"]}
+    assert {f["class"] for f in ff.values()} == {"ieee", "ftz"}
+    assert ff["robust E5M3 default float64"]["reused"] == 21
+    assert ff["robust E5M3-ftz ftz-plain float64"]["reused"] == 21
+    again = run("campaign", "run", "ff", "--store", db)
+    assert again.exit_code == 0 and "4 were done before, 0 ran now" in again.output
