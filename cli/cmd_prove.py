@@ -171,7 +171,8 @@ def render_verdict(v, *, trace_lines: int | None = None) -> str:
 @click.option("--format-free", is_flag=True,
               help="Prove the base per-axis lemmas once with the format's constants symbolic "
                    "and reuse them (from the proof cache) at every format of the class "
-                   "(IEEE subnormals and overflow, inputs at least as wide): "
+                   "(IEEE overflow and converters, IEEE subnormals or flush-to-zero, inputs "
+                   "at least as wide): "
                    "proofs/no_false_miss.md, format-free lemmas.")
 @click.option("--glue-timeout", type=float, default=0.0, show_default=True,
               help="Time box (s) of W, the whole theorem in one query, run beside the lemmas "

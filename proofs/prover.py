@@ -911,9 +911,10 @@ class _Background:
 
     Once the base lemmas are format-free results, what is left at a format is the
     conformance check, C, the format-free keys (building the symbolic queries: Python
-    work in this process) and G, about 0.8 s together, and X[miss], one bit-precise query
-    of 0.2-1.7 s in a worker. Run one after the other they add up; here X[miss] runs in its
-    own worker from the start, beside that Python work. Only format-free proofs do this:
+    work in this process) and G, 0.3-0.5 s together (measured at E5..E11), and X[miss],
+    one bit-precise query of 0.2 s to its 2 s box in a worker. Run one after the other
+    they add up; here X[miss] runs in its own worker from the start, beside that Python
+    work. Only format-free proofs do this:
     a per-format proof solves the cross-checks in the lemmas' round as before (its two
     workers are busy with the lemmas; a third process would only share the cores).
     """
@@ -980,6 +981,8 @@ class _Proof:
         self.rich_used = False
         self._cross: list = []
         self.searched = 0.0
+        #: the cross-checks started early (run(): format-free proofs only)
+        self._bg: _Background | None = None
 
     # --- solving ------------------------------------------------------------------------
     def left(self) -> float:
@@ -1228,7 +1231,6 @@ class _Proof:
         """The proof; ``conformance`` (the engines-against-proof check) runs first and its
         result goes into the verdict. A format-free proof starts its cross-checks before
         it (_Background); every other proof runs it before anything else."""
-        self._bg: _Background | None = None
         try:
             if self.alg.decomposed and self.use_format_free and self.format_free_applies():
                 side = self.side_tasks()
