@@ -112,7 +112,9 @@ def test_sigterm_of_a_sweep_writes_partial_rows_and_leaves_no_workers(tmp_path):
     """SIGTERM to `sweep --jobs 2` alone: it exits 143 after printing the finished rows
     (marked partial) and saving them, and none of its processes outlive it."""
     out = tmp_path / "fm.npz"
-    p = subprocess.Popen([*RAABB, "sweep", "--mant", "1..8", "--exp", "8", "--n", "3e6",
+    # 3e7 vectors: far more than the ~4 s before the signal can sweep on a fast machine
+    # (3e6 were all done by then on this stop's machine, and the sweep exited 0)
+    p = subprocess.Popen([*RAABB, "sweep", "--mant", "1..8", "--exp", "8", "--n", "3e7",
                           "--jobs", "2", "--algorithm", "naive", "--json",
                           "--save-false-misses", str(out)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -128,7 +130,7 @@ def test_sigterm_of_a_sweep_writes_partial_rows_and_leaves_no_workers(tmp_path):
     stdout, stderr = p.communicate(timeout=60)
     assert p.returncode == 143, stderr
     doc = json.loads(stdout)
-    assert doc["partial"] is True and doc["n_done"] < 3_000_000
+    assert doc["partial"] is True and doc["n_done"] < 30_000_000
     assert all(r["n"] == doc["n_done"] for r in doc["rows"])
     assert "PARTIAL" in stderr and out.is_file()
     assert len(kids) >= 3
