@@ -348,6 +348,14 @@ class VerifierServicer(pb_grpc.VerifierServicer):
         call = None
         t0 = time.monotonic()
         code = grpc.StatusCode.OK
+        held = [True]
+
+        def release() -> None:
+            if held[0]:
+                held[0] = False
+                self._slots.release()
+                self._count(-1)
+
         try:
             call = Call(context)
             yield call
@@ -359,10 +367,13 @@ class VerifierServicer(pb_grpc.VerifierServicer):
             raise
         except Exception as e:  # the one place unexpected errors become INTERNAL (logged)
             code, message, field = status_of(e, call, method)
+            # the slot is free before the client sees the status: abort() ends the call
+            # there, and a client retrying at once (or a fast test loop: measured in
+            # tests/test_fuzz.py) must not find it still taken (RESOURCE_EXHAUSTED)
+            release()
             abort(context, code, message, field)
         finally:
-            self._slots.release()
-            self._count(-1)
+            release()
             level = logging.DEBUG if code == grpc.StatusCode.OK else logging.INFO
             log.log(level, "%s: %s in %.3f s", method, code.name, time.monotonic() - t0)
 
