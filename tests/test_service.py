@@ -48,8 +48,12 @@ VERIFIER = pb.DESCRIPTOR.services_by_name["Verifier"]
 #: a proof that takes a few seconds uncached (and is then cached)
 QUICK = dict(alg="robust", fmt=Format(5, 3), crosscheck=0.0)
 #: a proof that runs for minutes: bit-precise cross-checks at binary64 with a long time box
-SLOW = pb.ProveRequest(format=pb.Format(exp_bits=11, frac_bits=52),
-                       algorithm=pb.Algorithm(name="robust"),
+#: a proof that runs long on any machine: woo's whole-theorem query W does not finish in
+#: minutes (README). (robust at E11M52 did once: on a fast machine it proved in 1.3 s and
+#: beat the 1.5 s deadline below; the service proves in forkserver processes, which
+#: slow_queries' patch does not reach.)
+SLOW = pb.ProveRequest(format=pb.Format(exp_bits=8, frac_bits=4),
+                       algorithm=pb.Algorithm(name="woo"),
                        options=pb.ProveOptions(timeout_seconds=600, crosscheck_seconds=600,
                                                search_seconds=600, no_cache=True, jobs=1))
 PLUGIN = '''
@@ -400,7 +404,6 @@ def test_reflection_lists_the_services(served: str) -> None:
 # --- deadlines and cancellation -------------------------------------------------------------
 def test_deadline_interrupts_a_slow_proof(served: str, monkeypatch) -> None:
     """A tiny deadline on an expensive uncached proof: DEADLINE_EXCEEDED, and the proof stops."""
-    slow_queries(monkeypatch)             # expensive on any machine
     t0 = time.monotonic()
     with pytest.raises(grpc.RpcError) as e:
         _stub(served).Prove(SLOW, timeout=1.5)
@@ -413,8 +416,8 @@ def test_client_deadline_is_cancelled(client: Client, monkeypatch) -> None:
     """The client raises raabb's Cancelled when its deadline passes."""
     slow_queries(monkeypatch)
     with pytest.raises(Cancelled):
-        client.prove("robust", Format(11, 52), timeout=600, crosscheck=600, use_cache=False,
-                     jobs=1, deadline=0.5)
+        client.prove("woo", Format(8, 4), timeout=600, crosscheck=600, use_cache=False,
+                     jobs=1, deadline=0.5)          # woo: long on any machine (SLOW)
     assert _eventually(lambda: not _proof_processes(), 8)
 
 
