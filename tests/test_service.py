@@ -47,11 +47,10 @@ from tests.slowdown import slow_queries
 VERIFIER = pb.DESCRIPTOR.services_by_name["Verifier"]
 #: a proof that takes a few seconds uncached (and is then cached)
 QUICK = dict(alg="robust", fmt=Format(5, 3), crosscheck=0.0)
-#: a proof that runs for minutes: bit-precise cross-checks at binary64 with a long time box
 #: a proof that runs long on any machine: woo's whole-theorem query W does not finish in
-#: minutes (README). (robust at E11M52 did once: on a fast machine it proved in 1.3 s and
-#: beat the 1.5 s deadline below; the service proves in forkserver processes, which
-#: slow_queries' patch does not reach.)
+#: minutes (README). (robust at E11M52 did once; on this stop's faster machine it could
+#: finish within the 1.5 s deadline below: the service proves in forkserver processes,
+#: which slow_queries' patch does not reach.)
 SLOW = pb.ProveRequest(format=pb.Format(exp_bits=8, frac_bits=4),
                        algorithm=pb.Algorithm(name="woo"),
                        options=pb.ProveOptions(timeout_seconds=600, crosscheck_seconds=600,
