@@ -160,9 +160,13 @@ class FormatConstants:
 #: premise of a format-free query: a formula). Why each holds for the class is argued in
 #: proofs/no_false_miss.md ("Format-free lemmas"); tests/test_formatfree.py checks them at
 #: every E = 2..11, M = 1..52 with binary64 inputs.
-FORMAT_RELATIONS: dict[str, tuple[tuple[str, Any], ...]] = {
-    "ieee": (
-        ("q_pos = q_sub", lambda c: c["q_pos"] == c["q_sub"]),
+def _class_relations(least: str) -> tuple[tuple[str, Any], ...]:
+    """The 12 relations of a class whose least positive value is the constant ``least``
+    (q_sub with IEEE subnormals, nrm under flush-to-zero): the least positive value is it,
+    and the input format's least positive value is at most it; the other ten are the same
+    for both classes (FTZ keeps IEEE's emin, emax, Omega and T)."""
+    return (
+        (f"q_pos = {least}", lambda c: c["q_pos"] == c[least]),
         ("q_sub > 0", lambda c: c["q_sub"] > 0),
         ("q_sub <= nrm", lambda c: c["q_sub"] <= c["nrm"]),
         ("nrm <= 1", lambda c: c["nrm"] <= 1),
@@ -172,25 +176,16 @@ FORMAT_RELATIONS: dict[str, tuple[tuple[str, Any], ...]] = {
         ("thr > om", lambda c: c["thr"] > c["om"]),
         ("thr <= big", lambda c: c["thr"] <= c["big"]),
         ("q_in > 0", lambda c: c["q_in"] > 0),
-        ("q_in <= q_sub", lambda c: c["q_in"] <= c["q_sub"]),
+        (f"q_in <= {least}", lambda c: c["q_in"] <= c[least]),
         ("om_in >= om", lambda c: c["om_in"] >= c["om"]),
-    ),
+    )
+
+
+FORMAT_RELATIONS: dict[str, tuple[tuple[str, Any], ...]] = {
+    "ieee": _class_relations("q_sub"),
     # flush-to-zero (either flush mode: the flush bound is the symbol nrm, the flush mode
     # is part of the query, hence of its key)
-    "ftz": (
-        ("q_pos = nrm", lambda c: c["q_pos"] == c["nrm"]),
-        ("q_sub > 0", lambda c: c["q_sub"] > 0),
-        ("q_sub <= nrm", lambda c: c["q_sub"] <= c["nrm"]),
-        ("nrm <= 1", lambda c: c["nrm"] <= 1),
-        ("om >= 3", lambda c: c["om"] >= 3),
-        ("big > om", lambda c: c["big"] > c["om"]),
-        ("4 om >= 3 big", lambda c: 4 * c["om"] >= 3 * c["big"]),
-        ("thr > om", lambda c: c["thr"] > c["om"]),
-        ("thr <= big", lambda c: c["thr"] <= c["big"]),
-        ("q_in > 0", lambda c: c["q_in"] > 0),
-        ("q_in <= nrm", lambda c: c["q_in"] <= c["nrm"]),
-        ("om_in >= om", lambda c: c["om_in"] >= c["om"]),
-    ),
+    "ftz": _class_relations("nrm"),
 }
 
 
