@@ -1113,14 +1113,23 @@ class _Proof:
         return st
 
     # --- format-free lemmas (issue 10) ---------------------------------------------------
-    def format_free_applies(self) -> bool:
-        """Whether format_free() can settle lemmas here: (fmt, sem, inputs) is in a class,
-        its relations hold and the algorithm has a cache key (the same tests, in order)."""
+    def format_free_class(self) -> tuple[str | None, str]:
+        """(the format-free class, "") where format_free() can settle lemmas here: (fmt,
+        sem, inputs) is in a class, its relations hold and the algorithm has a cache key;
+        else (None or the class, why not)."""
         from raabb.backends.abstract import failing_relations, format_free_class
 
-        cls, _ = format_free_class(self.fmt, self.sem, self.inputs)
-        return (cls is not None and not failing_relations(cls, self.fmt, self.inputs)
-                and algorithm_key(self.alg) is not None)
+        cls, why = format_free_class(self.fmt, self.sem, self.inputs)
+        failing = failing_relations(cls, self.fmt, self.inputs) if cls is not None else []
+        if failing:
+            why = f"the relations of class {cls} fail at {self.fmt.name}: " + ", ".join(failing)
+        elif cls is not None and algorithm_key(self.alg) is None:
+            why = "the algorithm's definition has no cache key (algorithm_key)"
+        return cls, why
+
+    def format_free_applies(self) -> bool:
+        """Whether format_free() can settle lemmas here (format_free_class)."""
+        return not self.format_free_class()[1]
 
     def format_free(self, tasks: list[dict]) -> list[dict]:
         """Settle the base per-axis lemma tasks that are instances of format-free lemmas;
@@ -1145,19 +1154,13 @@ class _Proof:
           (premises_of names a query of this proof that then did not run).
         """
         from proofs.statements import Contract, axis_query
-        from raabb.backends.abstract import (FORMAT_RELATIONS, SYMBOL_PREFIX, failing_relations,
-                                             format_free_class, format_relations)
+        from raabb.backends.abstract import FORMAT_RELATIONS, SYMBOL_PREFIX, format_relations
         from raabb.backends.abstract import _q as _rational
 
         if not tasks or not self.use_format_free:
             return tasks        # not asked (the default): the verdict's format_free is {}
-        cls, why = format_free_class(self.fmt, self.sem, self.inputs)
+        cls, why = self.format_free_class()
         alg_key = algorithm_key(self.alg)
-        failing = failing_relations(cls, self.fmt, self.inputs) if cls is not None else []
-        if failing:
-            why = f"the relations of class {cls} fail at {self.fmt.name}: " + ", ".join(failing)
-        elif cls is not None and alg_key is None:
-            why = "the algorithm's definition has no cache key (algorithm_key)"
         if why:
             self.ff = {"class": None, "format_free": [], "format": _names(tasks),
                        "text": f"format-free lemmas not used: {why}; every lemma per format"}
